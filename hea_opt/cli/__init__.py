@@ -1,0 +1,1 @@
+"""The ``hea-opt`` command line. Each ``cmd_*.py`` module here registers its subcommands."""

@@ -1,0 +1,5 @@
+"""Controllers: one ``step(state, reference) -> ControlOutput`` interface for all of them."""
+
+from hea_opt.control.base import ControlOutput, Controller, FeedforwardController
+
+__all__ = ["ControlOutput", "Controller", "FeedforwardController"]

@@ -1,0 +1,94 @@
+"""One regulator channel: clamp, dead time, dead-band, pressure-dependent lag, rate limits.
+
+Discrete at the plant step dt. A command given at step k becomes the valve's target
+at step k + n_d, n_d = round(dead_time / dt). At each step, with output p and
+target u (e = u - p): inside the dead-band (|e| <= deadband) the output holds;
+otherwise it moves by the exact first-order increment e (1 - exp(-dt / tau(p))),
+tau(p) = tau + tau_per_pa p, clipped to [-exhaust_rate dt, fill_rate dt].
+So for a step command P from 0 (no dead-band, no rate limit, constant tau):
+p(Td + m dt) = P (1 - exp(-m dt / tau)) exactly.
+"""
+
+from __future__ import annotations
+
+import math
+
+from hea_opt.sim.config import RegulatorConfig
+
+
+class RegulatorChannel:
+    """State and update of one channel (plain floats, a ring buffer for the dead time)."""
+
+    __slots__ = (
+        "p",
+        "_buf",
+        "_idx",
+        "_n",
+        "_dt",
+        "_tau0",
+        "_taup",
+        "_db",
+        "_up",
+        "_down",
+        "_pmax",
+        "_alpha0",
+    )
+
+    def __init__(self, cfg: RegulatorConfig, dt: float) -> None:
+        self._n = int(round(cfg.dead_time / dt))
+        self._dt = dt
+        self._tau0 = cfg.tau
+        self._taup = cfg.tau_per_pa
+        self._db = cfg.deadband
+        self._up = cfg.fill_rate * dt
+        self._down = cfg.exhaust_rate * dt
+        self._pmax = cfg.p_hw_max
+        self._alpha0 = 1.0 - math.exp(-dt / cfg.tau)
+        self._buf = [0.0] * max(self._n, 1)
+        self._idx = 0
+        self.p = 0.0
+
+    @property
+    def delay_steps(self) -> int:
+        """Dead time in whole steps."""
+        return self._n
+
+    def clamp(self, cmd: float) -> float:
+        """Command clamped to the hardware range [0, p_hw_max] [Pa]."""
+        return 0.0 if cmd < 0.0 else (self._pmax if cmd > self._pmax else cmd)
+
+    def reset(self, p: float) -> None:
+        """Settled at ``p`` [Pa]: output and every queued command equal to it (clamped)."""
+        p = self.clamp(p)
+        self.p = p
+        self._buf = [p] * max(self._n, 1)
+        self._idx = 0
+
+    def step(self, cmd: float) -> float:
+        """Advance one dt with command ``cmd`` [Pa]; returns the new output pressure [Pa]."""
+        cmd = 0.0 if cmd < 0.0 else (self._pmax if cmd > self._pmax else cmd)
+        if self._n:
+            i = self._idx
+            target = self._buf[i]
+            self._buf[i] = cmd
+            i += 1
+            self._idx = 0 if i == self._n else i
+        else:
+            target = cmd
+        p = self.p
+        e = target - p
+        if e > self._db or -e > self._db:
+            if self._taup:
+                alpha = 1.0 - math.exp(
+                    -self._dt / (self._tau0 + self._taup * (p if p > 0.0 else 0.0))
+                )
+            else:
+                alpha = self._alpha0
+            dp = e * alpha
+            if dp > self._up:
+                dp = self._up
+            elif dp < -self._down:
+                dp = -self._down
+            p += dp
+            self.p = p
+        return p

@@ -3,12 +3,12 @@
 from __future__ import annotations
 
 from collections.abc import Mapping
-from enum import Enum
+from enum import StrEnum
 
 from hea_opt.errors import SolverError
 
 
-class Status(str, Enum):
+class Status(StrEnum):
     """Outcome of a solve. Only ``OPTIMAL`` may ever become a command or a plan."""
 
     OPTIMAL = "optimal"

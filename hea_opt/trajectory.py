@@ -56,8 +56,11 @@ class Trajectory:
         if n[0] < 1:
             raise InvalidInputError("t", "trajectory is empty")
         if n[0] > 1 and np.any(np.diff(self.t) <= 0):
-            raise InvalidInputError("t", "time must be strictly increasing",
-                                    index=int(np.argmax(np.diff(self.t) <= 0)) + 1)
+            raise InvalidInputError(
+                "t",
+                "time must be strictly increasing",
+                index=int(np.argmax(np.diff(self.t) <= 0)) + 1,
+            )
         if (self.p1 is None) != (self.p2 is None):
             raise InvalidInputError("p1", "p1 and p2 must be given together")
 
@@ -83,7 +86,7 @@ class Trajectory:
 
     def window(self, t0: float, n: int, dt: float) -> Trajectory:
         """The ``n + 1`` samples t0, t0 + dt, ..., t0 + n dt (a controller's horizon)."""
-        return self.sample(t0 + dt * np.arange(n + 1))
+        return self.sample(np.asarray(t0 + dt * np.arange(n + 1), dtype=np.float64))
 
     # I/O ----------------------------------------------------------------
     def to_csv(self, path: str | Path) -> None:
@@ -137,7 +140,8 @@ class Trajectory:
                     continue
                 if len(row) != len(header):
                     raise InvalidInputError(
-                        "reference", f"{p} line {lineno}: expected {len(header)} fields, got {len(row)}"
+                        "reference",
+                        f"{p} line {lineno}: expected {len(header)} fields, got {len(row)}",
                     )
                 for c in header:
                     raw = row[idx[c]].strip()

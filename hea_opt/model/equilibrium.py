@@ -78,9 +78,7 @@ def forward(p: JointParams, p1: Any, p2: Any, tau: Any = 0.0) -> tuple[Array, Ar
     return theta, secant_stiffness(p, theta, xp1, xp2)
 
 
-def wire_tensions(
-    p: JointParams, theta: Any, p1: Any, p2: Any
-) -> tuple[Array, Array]:
+def wire_tensions(p: JointParams, theta: Any, p1: Any, p2: Any) -> tuple[Array, Array]:
     """Wire tensions [N] of the linear spring, T_i = k_i (s_i - c_i P_i).
 
     At the equilibrium of eq (2) with tau = 0, T1 = T2. Negative tension means
@@ -93,7 +91,9 @@ def wire_tensions(
     )
 
 
-def pressure_slopes(p: JointParams, theta: Any, tau: Any = 0.0) -> tuple[Array, Array, Array, Array]:
+def pressure_slopes(
+    p: JointParams, theta: Any, tau: Any = 0.0
+) -> tuple[Array, Array, Array, Array]:
     """At fixed angle the pressures are affine in K: P_i = alpha_i - beta_i K.
 
     Returns (alpha1, beta1, alpha2, beta2) in [Pa] and [Pa rad / (N m)].
@@ -135,7 +135,8 @@ def stiffness_band(
     a1, b1, a2, b2 = pressure_slopes(p, th, tau)
     s1, s2 = actuator_lengths(p, th)
     with np.errstate(divide="ignore", invalid="ignore"):
-        # P_i <= hi  <=>  K >= (alpha_i - hi) / beta_i ;  P_i >= lo  <=>  K <= (alpha_i - lo) / beta_i
+        # P_i <= hi  <=>  K >= (alpha_i - hi) / beta_i
+        # P_i >= lo  <=>  K <= (alpha_i - lo) / beta_i
         k_lo = np.maximum.reduce([(a1 - hi_p) / b1, (a2 - hi_p) / b2, np.full_like(a1, floor)])
         k_hi = np.minimum((a1 - lo_p) / b1, (a2 - lo_p) / b2)
     empty = (k_hi < k_lo) | (s1 <= 0) | (s2 <= 0) | ~np.isfinite(k_lo) | ~np.isfinite(k_hi)

@@ -164,7 +164,8 @@ PRESET_DOCS: dict[str, str] = {
     ),
     "paper-table1": (
         "Table I exactly as printed (A = 0.483e-8 m^2). Inconsistent with the paper's own "
-        "results: about 12x too small; 0-300 kPa then reaches only 0 deg."
+        "results (A about 12x too small): 0-300 kPa then reaches only |angle| <= 10.9 deg at "
+        "K >= 0.698 Nm/rad, none of the paper's targets."
     ),
 }
 

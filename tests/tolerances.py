@@ -14,4 +14,20 @@ TOL = {
     "bruteforce_k_abs": 2e-3,
     # brute-force grid checks in angle [rad]
     "bruteforce_theta_abs": 2e-3,
+    # --- simulator (tests/test_sim_*.py) ---
+    # plant settled from rest vs the closed-form forward map [rad]: transient left after
+    # 20+ time constants of the damped arm (e^-20 of a radian)
+    "sim_static_abs": 1e-7,
+    # RK4 energy vs its closed-form amplification |R(i w h)|^2n; round-off over 1e4 steps
+    "sim_energy_rel": 1e-9,
+    # observed convergence order of the integrator vs the theoretical 4
+    "sim_order_abs": 0.3,
+    # regulator output vs the closed-form dead time + first-order step response, relative
+    "sim_regulator_rel": 1e-9,
+    # push test stiffness vs command (issue 3: within 3 %, as Table II)
+    "sim_push_rel": 0.03,
+    # step test miss without hysteresis [deg] (issue 3: under 0.5 deg)
+    "sim_step_miss_deg": 0.5,
+    # calibration on synthetic plant data vs the generating parameters, relative
+    "sim_calib_rel": 0.01,
 }

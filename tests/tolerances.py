@@ -12,6 +12,10 @@ TOL = {
     "envelope_abs": 1e-6,
     # brute-force grid checks: half a grid cell of the pressure grid, in stiffness [N m/rad]
     "bruteforce_k_abs": 2e-3,
+    # CasADi vs closed-form nearest point [rad, N m/rad]: the CasADi band accepts a root
+    # within 1e-9 of the pressure range (3e-4 Pa at 300 kPa), which moves the reachable-angle
+    # boundary by c k / ((k1 + k2) r) * 3e-4 Pa = 2.3e-9 rad for the paper's joint
+    "nearest_casadi_vs_closed_abs": 1e-8,
     # brute-force grid checks in angle [rad]
     "bruteforce_theta_abs": 2e-3,
     # --- simulator (tests/test_sim_*.py) ---

@@ -1,0 +1,176 @@
+"""``hea-opt run``: a controller against the simulated joint, the emulator or the rig."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import signal
+import sys
+from pathlib import Path
+from types import FrameType
+from typing import Any
+
+from hea_opt.cli.common import add_params_option, number, params_from_args, print_json
+from hea_opt.errors import InvalidInputError
+
+EXIT_RIG = 4
+
+
+def register(sub: Any) -> None:
+    p = sub.add_parser(
+        "run",
+        help="run a controller in closed loop (simulated joint, emulator or rig)",
+        description="Run a controller in closed loop against --driver sim or udp://HOST:PORT.",
+    )
+    p.add_argument("--reference", required=True, metavar="TRAJ.csv",
+                   help="reference trajectory (the planner's CSV)")
+    p.add_argument("--controller", default="feedforward",
+                   choices=("mpc", "nmpc", "ltv", "feedforward"), help="default: feedforward")
+    p.add_argument("--driver", default="sim", metavar="sim|udp://HOST:PORT",
+                   help="default: sim (simulated time)")
+    add_params_option(p)
+    p.add_argument("--plant-params", metavar="FILE", default=None,
+                   help="params TOML for the simulated plant (sim only); default: --params")
+    p.add_argument("--hysteresis", choices=("on", "off"), default="off",
+                   help="plant hysteresis (sim only); default off")
+    p.add_argument("--seed", default="0", help="plant noise seed (sim only)")
+    p.add_argument("--duration", metavar="S", default=None,
+                   help="run length [s]; default the reference's")
+    p.add_argument("--rate", metavar="HZ", default="100", help="control rate [Hz]; default 100")
+    p.add_argument("--horizon", metavar="N", default="50", help="MPC horizon [steps]; default 50")
+    p.add_argument("--safe-state", choices=("ramp", "hold", "vent"), default="ramp",
+                   help="safe state on stop, fault and lost link; default ramp")
+    p.add_argument("--ramp-kpa-s", metavar="KPA_S", default="200",
+                   help="ramp-down rate of the ramp safe state [kPa/s]; default 200")
+    p.add_argument("--slew-kpa-s", metavar="KPA_S", default="3000",
+                   help="command slew limit [kPa/s]; default 3000")
+    p.add_argument("--timeout-ms", metavar="MS", default="50",
+                   help="host timeout for a missing state reply [ms]; default 50")
+    p.add_argument("--rig-watchdog-ms", metavar="MS", default=None,
+                   help="rig-side watchdog sent in every command [ms]; default "
+                        "max(100, 3 control periods)")
+    p.add_argument("--log", metavar="RUN.csv", default=None, help="per-cycle CSV log")
+    p.add_argument("--plot", metavar="RUN.png", default=None, help="write the run figure")
+    p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
+    p.set_defaults(func=run)
+
+
+def _int(field: str, raw: str, lo: int, hi: int) -> int:
+    x = number(field, raw)
+    if x != int(x) or not lo <= x <= hi:
+        raise InvalidInputError(field, f"expected an integer in {lo}..{hi}, got {raw!r}")
+    return int(x)
+
+
+def _positive(field: str, raw: str) -> float:
+    x = number(field, raw)
+    if x <= 0:
+        raise InvalidInputError(field, f"must be > 0, got {raw!r}")
+    return x
+
+
+def build_driver(args: argparse.Namespace, params: Any, rate: float) -> Any:
+    """The driver and its safety config from the CLI options."""
+    from hea_opt.rig.safety import SafetyConfig
+
+    timeout = _positive("timeout-ms", args.timeout_ms) / 1e3
+    if args.rig_watchdog_ms is None:
+        wd = max(100, int(math.ceil(3e3 / rate)))
+        if wd > 1000:
+            raise InvalidInputError("rate", f"{rate} Hz is too slow for the rig watchdog "
+                                    "(at most 1000 ms; use >= 3 Hz)")
+    else:
+        wd = _int("rig-watchdog-ms", args.rig_watchdog_ms, 5, 1000)
+    safety = SafetyConfig.from_params(
+        params,
+        timeout=timeout,
+        safe_state=args.safe_state,
+        ramp_rate=_positive("ramp-kpa-s", args.ramp_kpa_s) * 1e3,
+        slew_rate=_positive("slew-kpa-s", args.slew_kpa_s) * 1e3,
+        rig_watchdog_ms=wd,
+    )
+    url = str(args.driver)
+    if url == "sim":
+        from hea_opt.rig.sim_driver import SimDriver
+        from hea_opt.sim import PlantConfig, load_plant_config
+
+        if args.plant_params is not None:
+            plant_params, cfg = load_plant_config(args.plant_params)
+        else:
+            plant_params, cfg = params, PlantConfig()
+        cfg = cfg.with_hysteresis(args.hysteresis == "on")
+        seed = _int("seed", args.seed, 0, 2**31 - 1)
+        return SimDriver(plant_params, plant_config=cfg, seed=seed, safety=safety)
+    if args.plant_params is not None:
+        raise InvalidInputError("plant-params", "only with --driver sim")
+    if args.hysteresis == "on":
+        raise InvalidInputError("hysteresis", "only with --driver sim")
+    from hea_opt.rig.factory import make_driver
+
+    return make_driver(url, params, safety=safety)
+
+
+class _Terminated(KeyboardInterrupt):
+    """SIGTERM, handled like Ctrl-C: safe stop, closed log."""
+
+
+def _on_sigterm(signum: int, frame: FrameType | None) -> None:
+    raise _Terminated()
+
+
+def run(args: argparse.Namespace) -> int:
+    from hea_opt.control.registry import make_controller
+    from hea_opt.errors import RigFault
+    from hea_opt.rig.loop import run_closed_loop
+    from hea_opt.trajectory import Trajectory
+
+    params, _ = params_from_args(args)
+    reference = Trajectory.from_csv(args.reference)
+    rate = _positive("rate", args.rate)
+    horizon = _int("horizon", args.horizon, 1, 100_000)
+    duration = None if args.duration is None else _positive("duration", args.duration)
+    if args.log is not None and not Path(args.log).parent.exists():
+        raise InvalidInputError("log", f"folder does not exist: {Path(args.log).parent}")
+    if args.plot is not None and not Path(args.plot).parent.exists():
+        raise InvalidInputError("plot", f"folder does not exist: {Path(args.plot).parent}")
+    driver = build_driver(args, params, rate)
+    controller = make_controller(args.controller, params, rate_hz=rate, horizon=horizon)
+
+    previous = signal.signal(signal.SIGTERM, _on_sigterm)
+    result = None
+    try:
+        with driver:
+            try:
+                result = run_closed_loop(driver, controller, reference, rate_hz=rate,
+                                         duration=duration, horizon=horizon, log_path=args.log)
+            except (RigFault, KeyboardInterrupt) as exc:
+                result = getattr(exc, "run_result", None)
+                raise
+            finally:
+                if result is not None:
+                    _outputs(args, result)
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+    if result.outcome == "controller-fault":
+        sys.stderr.write(f"hea-opt run: fault: {result.error}\n")
+        return EXIT_RIG
+    return 0
+
+
+def _outputs(args: argparse.Namespace, result: Any) -> None:
+    if args.plot is not None and result.cycles:
+        from hea_opt.plotting.run import plot_run
+
+        plot_run(result).savefig(args.plot, dpi=110)
+    summary = result.summary()
+    if args.log is not None:
+        summary["log"] = str(args.log)
+    if args.json:
+        print_json(summary)
+    else:
+        sys.stdout.write(
+            f"{result.outcome}: {result.cycles} cycles at {result.rate_hz:g} Hz, angle rms "
+            f"{summary['angle_rms_deg']:.3f} deg (max {summary['angle_max_deg']:.3f}), stiffness "
+            f"rms {summary['stiffness_rms']:.4f} N m/rad, overruns {summary['overruns']}, "
+            f"fallbacks {summary['fallbacks']}, faults {summary['faults']}\n"
+        )

@@ -20,6 +20,9 @@ from hea_opt.model.actuator import ActuatorModel, LinearActuator
 from hea_opt.model.params import JointParams
 
 _KPA = 1e3
+_NEWTON_STEPS = 6
+#: largest scaled residual of eqs (2), (4) accepted as a solution
+_RES_TOL = 1e-9
 
 
 def _residuals(
@@ -61,6 +64,7 @@ class CasadiEquilibrium:
     solve_fn: ca.Function = field(init=False, repr=False)
     residual_fn: ca.Function = field(init=False, repr=False)
     _edge_cache: dict[int, ca.Function] = field(init=False, repr=False, default_factory=dict)
+    _newton: ca.Function = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         P = ca.SX.sym("P", 2)
@@ -74,6 +78,22 @@ class CasadiEquilibrium:
             g,
             {"abstol": 1e-13, "max_iter": 50, "error_on_fail": False},
         )
+        # Fast path: Newton's method unrolled into one SX function that also returns the
+        # final residual (one Python-to-CasADi call per solve). Exact in one step for the
+        # linear actuator; a nonlinear model that needs more falls back to the rootfinder.
+        jac = ca.Function(
+            "hea_residual_jac", [P, par], [ca.vertcat(r2, r4), ca.jacobian(ca.vertcat(r2, r4), P)]
+        )
+        x0 = ca.SX.sym("x0", 2)
+        x = x0
+        for _ in range(_NEWTON_STEPS):
+            gi, Ji = jac(x, par)
+            det = Ji[0, 0] * Ji[1, 1] - Ji[0, 1] * Ji[1, 0]
+            x = x - ca.vertcat(
+                (Ji[1, 1] * gi[0] - Ji[0, 1] * gi[1]) / det,
+                (Ji[0, 0] * gi[1] - Ji[1, 0] * gi[0]) / det,
+            )
+        self._newton = ca.Function("hea_newton", [x0, par], [ca.vertcat(x, g(x, par))])
         # forward map pieces for the envelope: stiffness and eq (2) with one pressure known
         self._build_edge()
 
@@ -83,11 +103,14 @@ class CasadiEquilibrium:
     ) -> tuple[np.ndarray, bool, float]:
         """Root of eqs (2), (4) -> (pressures [Pa], converged, max |residual|)."""
         par = [theta, stiffness, tau]
-        sol = self.solve_fn(list(guess_kpa), par)
-        ok = bool(self.solve_fn.stats()["success"])
-        x = np.asarray(sol, dtype=float).ravel()
-        res = np.asarray(self.residual_fn(x, par), dtype=float).ravel()
-        return x * _KPA, ok and bool(np.all(np.isfinite(x))), float(np.max(np.abs(res)))
+        out = np.asarray(self._newton(list(guess_kpa), par), dtype=float).ravel()
+        x, worst = out[:2], float(np.max(np.abs(out[2:])))
+        if not (np.all(np.isfinite(out)) and worst < _RES_TOL):
+            x = np.asarray(self.solve_fn(list(guess_kpa), par), dtype=float).ravel()
+            res = np.asarray(self.residual_fn(x, par), dtype=float).ravel()
+            worst = float(np.max(np.abs(res)))
+        ok = bool(np.all(np.isfinite(x))) and worst < _RES_TOL
+        return x * _KPA, ok, worst
 
     # envelope ---------------------------------------------------------------
     def _build_edge(self) -> None:
@@ -165,20 +188,18 @@ class CasadiEquilibrium:
         return np.where(empty, np.nan, k_lo), np.where(empty, np.nan, k_hi)
 
 
-_CACHE: dict[tuple[JointParams, ActuatorModel], CasadiEquilibrium] = {}
+_CACHE: dict[tuple[JointParams, ActuatorModel | None], CasadiEquilibrium] = {}
 
 
 def casadi_equilibrium(
     params: JointParams, actuator: ActuatorModel | None = None
 ) -> CasadiEquilibrium:
     """The compiled functions for ``params`` (cached: building them costs milliseconds)."""
-    act = LinearActuator.from_params(params) if actuator is None else actuator
-    # pressure bounds and floor do not enter the compiled functions
-    key_params = params.with_(p_min_kpa=0.0, p_max_kpa=300.0, k_floor=0.0)
-    key = (key_params, act)
+    key = (params, actuator)
     eq = _CACHE.get(key)
     if eq is None:
-        eq = CasadiEquilibrium(key_params, act)
+        act = LinearActuator.from_params(params) if actuator is None else actuator
+        eq = CasadiEquilibrium(params, act)
         if len(_CACHE) > 32:
             _CACHE.clear()
         _CACHE[key] = eq

@@ -18,7 +18,9 @@ PARAMS = PRESETS["paper"]
 
 def _targets(n: int, seed: int = 0) -> list[tuple[float, float]]:
     rng = np.random.default_rng(seed)
-    return [(math.radians(a), k) for a, k in zip(rng.uniform(-80, 80, n), rng.uniform(0.1, 0.3, n))]
+    angles = rng.uniform(-80, 80, n)
+    ks = rng.uniform(0.1, 0.3, n)
+    return [(math.radians(a), k) for a, k in zip(angles, ks, strict=True)]
 
 
 def closed_form_points_per_s(repeats: int) -> float:
@@ -81,8 +83,13 @@ def scipy_solve_us(n: int) -> float | None:
     for th, k in _targets(n):
         t0 = time.perf_counter()
         res = least_squares(
-            residual, x0=[150.0, 150.0], bounds=([0.0, 0.0], [300.0, 300.0]),
-            args=(th, k, 0.0), xtol=1e-12, ftol=1e-12, gtol=1e-12,
+            residual,
+            x0=[150.0, 150.0],
+            bounds=([0.0, 0.0], [300.0, 300.0]),
+            args=(th, k, 0.0),
+            xtol=1e-12,
+            ftol=1e-12,
+            gtol=1e-12,
         )
         times.append(time.perf_counter() - t0)
         ref = inverse_pressures(p, th, k)

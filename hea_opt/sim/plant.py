@@ -45,14 +45,17 @@ class Probe:
     Its position ramps linearly from ``start`` to ``target`` [rad] over ``ramp_time`` [s]
     beginning at ``t0`` [s]. ``target > start`` pushes toward positive angles. The contact
     force is k_c (x_p - th) + b_c (v_p - th') in the pushing direction, never pulling.
+    Defaults: k_c = 20 N m/rad (the arm stops within 1.5 % of the probe at K <= 0.3),
+    b_c = 0.03 N m s/rad (damping ratio about 0.7 with the default inertia); the
+    contact mode (about 150 Hz) is well inside RK4's stability limit at 1 ms.
     """
 
     start: float
     target: float
     t0: float
     ramp_time: float = 0.5
-    stiffness: float = 5.0
-    damping: float = 0.015
+    stiffness: float = 20.0
+    damping: float = 0.03
 
     def __post_init__(self) -> None:
         for name in ("start", "target", "t0"):

@@ -219,3 +219,21 @@ def test_reproduce_writes_figures(capsys: pytest.CaptureFixture[str], tmp_path: 
         "envelope_paper_table1.png",
     ):
         assert (tmp_path / name).stat().st_size > 10_000
+
+
+def test_validation_does_not_rely_on_assert() -> None:
+    # under python -O every assert is stripped; bad input must still be refused
+    code = (
+        "import math\n"
+        "from hea_opt.model import PRESETS\n"
+        "from hea_opt.model.solve import solve_pressures\n"
+        "from hea_opt.errors import InvalidInputError\n"
+        "try:\n"
+        "    solve_pressures(PRESETS['paper'], math.nan, 0.2)\n"
+        "except InvalidInputError as e:\n"
+        "    print('refused', e.field)\n"
+    )
+    proc = subprocess.run(
+        [sys.executable, "-O", "-c", code], capture_output=True, text=True, timeout=120
+    )
+    assert proc.stdout.strip() == "refused angle", proc.stderr

@@ -246,12 +246,13 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
 
     out = Path(args.out)
     checks = all_checks()
-    w = max(len(c.name) for c in checks)
-    print(f"{'check':<{w}}  {'paper':<28} {'computed':<44} holds")
+    print("The paper's numbers, quoted vs computed")
     for c in checks:
-        print(f"{c.name:<{w}}  {c.quoted:<28} {c.computed:<44} {'yes' if c.holds else 'NO'}")
+        print(f"[{'holds' if c.holds else 'FAILS'}] {c.name}")
+        print(f"        paper:    {c.quoted}")
+        print(f"        computed: {c.computed}")
         if c.note:
-            print(f"{'':<{w}}    {c.note}")
+            print(f"        {c.note}")
     written = []
     for name in ("paper", "paper-table1"):
         written += write_model_figures(PRESETS[name], out, name.replace("-", "_"))

@@ -95,12 +95,14 @@ class PushRow:
 
 @dataclass(frozen=True)
 class PushTestResult:
-    """Result of :func:`push_test`; ``p1``, ``p2`` the feedforward pressures [Pa]."""
+    """Result of :func:`push_test`; ``p1``, ``p2`` the feedforward pressures [Pa],
+    ``pulley_radius`` the r of eq (7) [m]."""
 
     stiffness_cmd: float
     p1: float
     p2: float
     rows: tuple[PushRow, ...]
+    pulley_radius: float
 
     def to_dict(self) -> dict[str, object]:
         return {
@@ -184,7 +186,7 @@ def push_test(
                 stiffnesses=tuple(stiffs),
             )
         )
-    return PushTestResult(k_cmd, p1, p2, tuple(rows))
+    return PushTestResult(k_cmd, p1, p2, tuple(rows), r)
 
 
 # Step test ---------------------------------------------------------------------

@@ -1,0 +1,731 @@
+"""Plan a feasible angle-stiffness trajectory from waypoints: :func:`plan`.
+
+Steps: (1) feasibility phase: every waypoint outside the envelope (pressure bounds,
+stiffness floor), the angle limits or a corridor is moved to its nearest feasible
+point (the core's rule, :func:`hea_opt.model.solve.solve_pressures`) and reported by
+index; (2) the OCP of :mod:`hea_opt.planner.ocp` is solved with IPOPT, warm-started
+from the static inverse (eqs (5)-(6)) of the interpolated waypoints; (3) the pressures
+the regulators' lag must see are shifted earlier by the dead time to give the commands;
+(4) the plan is re-checked independently (finite, bounds, slew) before it is returned.
+
+Objectives
+----------
+``track``
+    Follow the waypoints (linear in between), hit each within its tolerance band,
+    with smooth commands.
+``energy``
+    The same bands at the waypoints and the same angle tracking, but the stiffness
+    between waypoints is only weakly tracked and the mean pressure is penalised
+    (HEAs are stiffest and cheapest at low pressure). Use ``k_max`` corridors where
+    compliance matters between waypoints.
+``time``
+    The waypoint schedule compressed as far as the limits allow (bisection on the
+    arrival node, every waypoint still met in order), then holding the last waypoint
+    to the end of the same horizon; never later than ``track``.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from hea_opt.errors import InvalidInputError, PlanningError
+from hea_opt.model.equilibrium import forward, inverse_pressures, stiffness_band
+from hea_opt.model.params import JointParams
+from hea_opt.model.solve import solve_pressures
+from hea_opt.planner.ocp import NP, NU, P_SCALE, Ocp, OcpModel, get_ocp
+from hea_opt.planner.waypoints import Corridor, Waypoints
+from hea_opt.sim.config import PlantConfig
+from hea_opt.status import Status, status_from_backend
+from hea_opt.trajectory import Trajectory
+from hea_opt.validation import finite_scalar, positive_scalar
+
+log = logging.getLogger(__name__)
+Array = NDArray[np.float64]
+
+OBJECTIVES = ("track", "energy", "time")
+
+_IPOPT_STATUS: dict[str, Status] = {
+    "Solve_Succeeded": Status.OPTIMAL,
+    "Solved_To_Acceptable_Level": Status.NUMERICAL_ERROR,
+    "Infeasible_Problem_Detected": Status.INFEASIBLE,
+    "Search_Direction_Becomes_Too_Small": Status.NUMERICAL_ERROR,
+    "Diverging_Iterates": Status.NUMERICAL_ERROR,
+    "User_Requested_Stop": Status.NUMERICAL_ERROR,
+    "Feasible_Point_Found": Status.NUMERICAL_ERROR,
+    "Maximum_Iterations_Exceeded": Status.MAX_ITERATIONS,
+    "Restoration_Failed": Status.NUMERICAL_ERROR,
+    "Error_In_Step_Computation": Status.NUMERICAL_ERROR,
+    "Maximum_CpuTime_Exceeded": Status.TIME_LIMIT,
+    "Maximum_WallTime_Exceeded": Status.TIME_LIMIT,
+    "Not_Enough_Degrees_Of_Freedom": Status.NUMERICAL_ERROR,
+    "Invalid_Problem_Definition": Status.NUMERICAL_ERROR,
+    "Invalid_Option": Status.NUMERICAL_ERROR,
+    "Invalid_Number_Detected": Status.NON_FINITE,
+    "Unrecoverable_Exception": Status.NUMERICAL_ERROR,
+    "NonIpopt_Exception_Thrown": Status.NUMERICAL_ERROR,
+    "Insufficient_Memory": Status.NUMERICAL_ERROR,
+    "Internal_Error": Status.NUMERICAL_ERROR,
+}
+
+# Objective weights (per node, normalised: angle error in deg, stiffness error in
+# 0.01 N m/rad, pressure in 100 kPa). Chosen by hand on the demo task; see docs/planner.md.
+_W_THETA = 1.0
+_W_K_TRACK = 1.0
+_W_K_ENERGY = 0.002
+_W_ENERGY = 1.0
+_W_SMOOTH = 5.0
+_RHO = 1.0e4
+# margin kept inside the slew limit so IPOPT's constraint tolerance never shows
+_SLEW_MARGIN = 1e-6
+
+
+@dataclass(frozen=True)
+class PlanConfig:
+    """How to plan.
+
+    Attributes
+    ----------
+    dt
+        Output and OCP interval [s]; default 10 ms.
+    objective
+        ``"track"``, ``"energy"`` or ``"time"`` (module docstring).
+    slew_kpa_per_s
+        Pressure slew limit on each command [kPa/s]; None = the regulators' slower
+        rate (``min(fill_rate, exhaust_rate)`` of ``plant.regulator``).
+    angle_limits_deg
+        Allowed joint angles [deg] along the whole plan.
+    corridors
+        Stiffness corridors (``k_max`` / ``k_min`` over a time window).
+    angle_tol_deg, stiffness_tol
+        Half-widths of the band each waypoint must be met in [deg], [N m/rad].
+    plant
+        The joint and regulator model to plan through; None = ``PlantConfig()``.
+        The OCP uses its inertia, damping, dead time and lag (tau, tau_per_pa); the
+        dead-band and rate limits are not modelled (the slew limit keeps the rate
+        limits inactive when it is at or below them).
+    terminal_rest
+        End at rest with the regulators settled (holding the last command keeps
+        the joint there).
+    """
+
+    dt: float = 0.01
+    objective: str = "track"
+    slew_kpa_per_s: float | None = None
+    angle_limits_deg: tuple[float, float] = (-90.0, 90.0)
+    corridors: tuple[Corridor, ...] = ()
+    angle_tol_deg: float = 0.5
+    stiffness_tol: float = 0.02
+    plant: PlantConfig | None = None
+    terminal_rest: bool = True
+
+    def __post_init__(self) -> None:
+        dt = positive_scalar("dt", self.dt)
+        if not 1e-3 <= dt <= 0.1:
+            raise InvalidInputError("dt", f"must be in [0.001, 0.1] s, got {dt}")
+        object.__setattr__(self, "dt", dt)
+        if self.objective not in OBJECTIVES:
+            raise InvalidInputError(
+                "objective", f"expected one of {', '.join(OBJECTIVES)}, got {self.objective!r}"
+            )
+        if self.slew_kpa_per_s is not None:
+            object.__setattr__(self, "slew_kpa_per_s", positive_scalar("slew", self.slew_kpa_per_s))
+        lims = tuple(self.angle_limits_deg)
+        if len(lims) != 2:
+            raise InvalidInputError("angle_limits_deg", f"expected (lo, hi), got {lims!r}")
+        lo = finite_scalar("angle_limits_deg", lims[0])
+        hi = finite_scalar("angle_limits_deg", lims[1])
+        if not -180.0 < lo < hi < 180.0:
+            raise InvalidInputError("angle_limits_deg", f"need -180 < lo < hi < 180, got {lims}")
+        object.__setattr__(self, "angle_limits_deg", (lo, hi))
+        object.__setattr__(self, "corridors", tuple(self.corridors))
+        for i, c in enumerate(self.corridors):
+            if not isinstance(c, Corridor):
+                raise InvalidInputError("corridors", "expected a Corridor", index=i)
+        object.__setattr__(
+            self, "angle_tol_deg", positive_scalar("angle_tol_deg", self.angle_tol_deg)
+        )
+        object.__setattr__(
+            self, "stiffness_tol", positive_scalar("stiffness_tol", self.stiffness_tol)
+        )
+        if self.plant is not None and not isinstance(self.plant, PlantConfig):
+            raise InvalidInputError("plant", "expected a PlantConfig")
+
+    @property
+    def plant_config(self) -> PlantConfig:
+        return PlantConfig() if self.plant is None else self.plant
+
+    def slew(self) -> float:
+        """The slew limit in force [Pa/s]."""
+        if self.slew_kpa_per_s is not None:
+            return self.slew_kpa_per_s * 1e3
+        reg = self.plant_config.regulator
+        rate = min(reg.fill_rate, reg.exhaust_rate)
+        return rate if math.isfinite(rate) else 3.0e6
+
+
+@dataclass(frozen=True)
+class MovedWaypoint:
+    """A waypoint the feasibility phase moved: index, and (angle [rad], stiffness) before/after."""
+
+    index: int
+    t: float
+    angle_from: float
+    stiffness_from: float
+    angle_to: float
+    stiffness_to: float
+    reason: str
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "index": self.index,
+            "t_s": self.t,
+            "reason": self.reason,
+            "from": {"angle_deg": math.degrees(self.angle_from), "stiffness": self.stiffness_from},
+            "to": {"angle_deg": math.degrees(self.angle_to), "stiffness": self.stiffness_to},
+        }
+
+
+@dataclass(frozen=True)
+class SolveReport:
+    """What a failed solve left: status, IPOPT's return status, iterations, time [s]."""
+
+    status: Status
+    return_status: str
+    iterations: int
+    solve_time: float
+
+
+@dataclass(frozen=True)
+class PlanResult:
+    """A checked plan.
+
+    Attributes
+    ----------
+    status
+        Always ``Status.OPTIMAL`` (anything else raises :class:`PlanningError`).
+    objective
+        The objective used.
+    trajectory
+        Angle [rad], stiffness K*(p) [N m/rad] and the pressure *commands* p1, p2 [Pa]
+        on the plan's grid (commands lead the regulator output by the dead time).
+    regulator_p1, regulator_p2, omega
+        Planned regulator output pressures [Pa] and joint speed [rad/s].
+    requested, waypoints
+        The waypoints as asked, and as planned (after the feasibility phase).
+    moved
+        Waypoints the feasibility phase moved.
+    missed
+        Indices of waypoints not met within tolerance (dynamically out of reach).
+    waypoint_error_deg, waypoint_error_k
+        Planned minus target at each waypoint's node [deg], [N m/rad].
+    arrival
+        Time the last waypoint is reached and held [s] (its node time).
+    slew_limit, peak_slew, peak_pressure
+        [Pa/s], [Pa/s], [Pa] of the commands.
+    pressure_time_integral
+        Integral of p1 + p2 (commands) over the plan [Pa s], the energy proxy.
+    dead_time
+        Dead time the commands were shifted by [s].
+    solve_time, iterations
+        Total wall time of :func:`plan` [s]; IPOPT iterations summed over solves.
+    params, config
+        What it was planned with.
+    """
+
+    status: Status
+    objective: str
+    trajectory: Trajectory
+    regulator_p1: Array
+    regulator_p2: Array
+    omega: Array
+    requested: Waypoints
+    waypoints: Waypoints
+    moved: tuple[MovedWaypoint, ...]
+    missed: tuple[int, ...]
+    waypoint_error_deg: Array
+    waypoint_error_k: Array
+    arrival: float
+    slew_limit: float
+    peak_slew: float
+    peak_pressure: float
+    pressure_time_integral: float
+    dead_time: float
+    solve_time: float
+    iterations: int
+    params: JointParams
+    config: PlanConfig
+    extra: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def feasible(self) -> bool:
+        """Every waypoint was feasible as asked and is met within tolerance."""
+        return not self.moved and not self.missed
+
+    def summary(self) -> dict[str, Any]:
+        """A JSON-ready summary (kPa, deg, s at this edge)."""
+        return {
+            "feasible": self.feasible,
+            "status": self.status.value,
+            "objective": self.objective,
+            "moved": [m.to_dict() for m in self.moved],
+            "missed": list(self.missed),
+            "n_waypoints": len(self.requested),
+            "duration_s": self.trajectory.duration,
+            "arrival_s": self.arrival,
+            "dt_s": float(self.trajectory.t[1] - self.trajectory.t[0]),
+            "peak_slew_kpa_per_s": self.peak_slew / 1e3,
+            "slew_limit_kpa_per_s": self.slew_limit / 1e3,
+            "peak_pressure_kpa": self.peak_pressure / 1e3,
+            "pressure_time_integral_kpa_s": self.pressure_time_integral / 1e3,
+            "max_waypoint_error_deg": float(np.max(np.abs(self.waypoint_error_deg))),
+            "max_waypoint_error_nm_per_rad": float(np.max(np.abs(self.waypoint_error_k))),
+            "dead_time_s": self.dead_time,
+            "solve_s": self.solve_time,
+            "iterations": self.iterations,
+        }
+
+
+# feasibility phase -----------------------------------------------------------
+def _corridor_range(corridors: tuple[Corridor, ...], t: float) -> tuple[float, float]:
+    lo, hi = -math.inf, math.inf
+    for c in corridors:
+        if c.t0 <= t <= c.t1:
+            if c.kind == "k_max":
+                hi = min(hi, c.value)
+            else:
+                lo = max(lo, c.value)
+    return lo, hi
+
+
+def feasibility_phase(
+    params: JointParams, wp: Waypoints, config: PlanConfig
+) -> tuple[Waypoints, tuple[MovedWaypoint, ...]]:
+    """Move every infeasible waypoint to its nearest feasible point; report each by index.
+
+    Order: clip the angle into the angle limits; the core's rule (keep the angle if
+    any stiffness is feasible there and clip the stiffness into the band, else the
+    nearest reachable angle); then clip the stiffness into any corridor active at
+    the waypoint's time, where that leaves the band non-empty.
+    """
+    lo_deg, hi_deg = config.angle_limits_deg
+    lo, hi = math.radians(lo_deg), math.radians(hi_deg)
+    tau = wp.torque_or_zero
+    angles = wp.angle.copy()
+    ks = wp.stiffness.copy()
+    moved: list[MovedWaypoint] = []
+    for i in range(len(wp)):
+        th0, k0 = float(angles[i]), float(ks[i])
+        th, k = th0, k0
+        reasons = []
+        if not lo <= th <= hi:
+            th = min(max(th, lo), hi)
+            reasons.append("angle limits")
+        # the plant's load law: a load tau deflects the arm by -tau / K from th*(P), so
+        # (th, K, tau) is reachable iff (th + tau / K, K) is at no load (same rule there)
+        t_s = _static_load(config, float(tau[i]), th)
+        shift = t_s / max(k, 1e-6) if t_s else 0.0
+        sol = solve_pressures(params, th + shift, k, 0.0)
+        if not sol.status.ok:
+            if sol.nearest is None:
+                raise PlanningError(f"waypoint {i}: nothing is feasible near it", result=sol)
+            k2 = sol.nearest.stiffness
+            th2 = sol.nearest.angle - (t_s / max(k2, 1e-6) if t_s else 0.0)
+            if not lo <= th2 <= hi:
+                raise PlanningError(
+                    f"waypoint {i}: its nearest feasible point ({math.degrees(th2):.2f} deg) "
+                    "is outside the angle limits",
+                    result=sol,
+                )
+            th, k = th2, k2
+            reasons.append("envelope")
+        c_lo, c_hi = _corridor_range(config.corridors, float(wp.t[i]))
+        if not c_lo <= k <= c_hi and not t_s:
+            b_lo, b_hi = stiffness_band(params, th, 0.0)
+            lo_k, hi_k = max(float(b_lo), c_lo), min(float(b_hi), c_hi)
+            if np.isfinite(b_lo) and lo_k <= hi_k:
+                k = min(max(k, lo_k), hi_k)
+                reasons.append("corridor")
+        if reasons:
+            angles[i], ks[i] = th, k
+            moved.append(MovedWaypoint(i, float(wp.t[i]), th0, k0, th, k, ", ".join(reasons)))
+            log.info("waypoint %d moved (%s)", i, ", ".join(reasons))
+    return Waypoints(wp.t, angles, ks, wp.torque), tuple(moved)
+
+
+def _static_load(config: PlanConfig, tau: Any, theta: Any) -> Any:
+    """Load plus gravity torque at rest at ``theta`` [N m] (paper's sign)."""
+    j = config.plant_config.joint
+    g = j.gravity_moment
+    if not g:
+        return tau
+    return tau + g * np.sin(np.asarray(theta) - j.gravity_down_angle)
+
+
+# the NLP's numbers -----------------------------------------------------------
+@dataclass
+class _Setup:
+    params: JointParams
+    config: PlanConfig
+    ocp: Ocp
+    wp: Waypoints
+    n: int
+    n_hold: int
+    dead_time: float
+    slew: float
+
+
+def _ocp_model(cfg: PlantConfig) -> OcpModel:
+    j, r = cfg.joint, cfg.regulator
+    return OcpModel(
+        j.total_inertia, j.damping, r.tau, r.tau_per_pa, j.gravity_moment, j.gravity_down_angle
+    )
+
+
+def _numbers(
+    s: _Setup, nodes: np.ndarray, hold_from: int | None
+) -> tuple[dict[str, np.ndarray], np.ndarray, np.ndarray, np.ndarray]:
+    """(bounds and parameters for nlpsol, reference angle, stiffness, torque per node)."""
+    p, cfg, ocp, n = s.params, s.config, s.ocp, s.n
+    kk = np.arange(n + 1, dtype=float)
+    th_ref = np.interp(kk, nodes, s.wp.angle)
+    k_ref = np.interp(kk, nodes, s.wp.stiffness)
+    tau = np.interp(kk, nodes, s.wp.torque_or_zero)
+    obj = cfg.objective
+    par = np.zeros((NP, n + 1))
+    par[0], par[1], par[2] = th_ref, k_ref, tau
+    par[3] = _W_THETA
+    if obj == "energy":
+        par[4] = _W_K_ENERGY
+        par[5] = _W_ENERGY
+    else:
+        par[4] = _W_K_TRACK
+    du_scale = s.slew * cfg.dt / P_SCALE
+    p_vec = np.concatenate([par.T.ravel(), [_RHO, _W_SMOOTH, du_scale]])
+
+    lo_th, hi_th = (math.radians(a) for a in cfg.angle_limits_deg)
+    pl, ph = p.p_min / P_SCALE, p.p_max / P_SCALE
+    n1 = n + 1
+    xl = np.tile([lo_th, -np.inf, pl, pl], n1)
+    xu = np.tile([hi_th, np.inf, ph, ph], n1)
+    vl = np.full(NU * n1, pl)
+    vu = np.full(NU * n1, ph)
+    sl = np.zeros(2 * n1)
+    su = np.full(2 * n1, np.inf)
+    lbx = np.concatenate([xl, vl, sl])
+    ubx = np.concatenate([xu, vu, su])
+
+    off = ocp.offsets()
+    ng = off["bands"].stop
+    lbg = np.zeros(ng)
+    ubg = np.zeros(ng)
+    if not cfg.terminal_rest:
+        lbg[off["term"]], ubg[off["term"]] = -np.inf, np.inf
+    step = s.slew * (1.0 - _SLEW_MARGIN) * cfg.dt / P_SCALE
+    sl_lo = np.full((n, NU), -step)
+    sl_hi = np.full((n, NU), step)
+    sl_lo[: s.n_hold] = 0.0
+    sl_hi[: s.n_hold] = 0.0
+    lbg[off["slew"]], ubg[off["slew"]] = sl_lo.ravel(), sl_hi.ravel()
+    t_nodes = s.wp.t[0] + kk * cfg.dt
+    k_lo = np.full(n1, p.k_floor)
+    k_hi = np.full(n1, np.inf)
+    for c in cfg.corridors:
+        # corridors are in the waypoints' clock; in "time" mode that clock is compressed
+        inside = (t_nodes >= c.t0 - 1e-9) & (t_nodes <= c.t1 + 1e-9)
+        if c.kind == "k_max":
+            k_hi[inside] = np.minimum(k_hi[inside], c.value)
+        else:
+            k_lo[inside] = np.maximum(k_lo[inside], c.value)
+    lbg[off["k"]], ubg[off["k"]] = k_lo, k_hi
+
+    active = np.zeros(n1, dtype=bool)
+    active[nodes.astype(int)] = True
+    if hold_from is not None:
+        active[hold_from:] = True
+    tol_th = math.radians(cfg.angle_tol_deg)
+    tol_k = cfg.stiffness_tol
+    b_lo = np.full((2, n1, 2), -np.inf)  # (angle|k, node, lower|upper row)
+    b_hi = np.full((2, n1, 2), np.inf)
+    # rows per node: e - s <= tol ; e + s >= -tol
+    b_hi[0, active, 0] = tol_th
+    b_lo[0, active, 1] = -tol_th
+    b_hi[1, active, 0] = tol_k
+    b_lo[1, active, 1] = -tol_k
+    lbg[off["bands"]] = b_lo.reshape(-1)
+    ubg[off["bands"]] = b_hi.reshape(-1)
+    return (
+        {"p": p_vec, "lbx": lbx, "ubx": ubx, "lbg": lbg, "ubg": ubg},
+        th_ref,
+        k_ref,
+        tau,
+    )
+
+
+def _initial_guess(s: _Setup, th_ref: Array, k_ref: Array, tau: Array) -> np.ndarray:
+    """Static inverse of the interpolated reference, clipped to the bounds (eqs (5)-(6))."""
+    p = s.params
+    load = _static_load(s.config, tau, th_ref)
+    k_safe = np.maximum(k_ref, 1e-3)
+    p1, p2 = inverse_pressures(p, th_ref + load / k_safe, k_ref, 0.0)
+    p1 = np.clip(p1, p.p_min, p.p_max)
+    p2 = np.clip(p2, p.p_min, p.p_max)
+    th0, k0 = forward(p, p1, p2, 0.0)
+    lo, hi = (math.radians(a) for a in s.config.angle_limits_deg)
+    th = np.clip(th0 - load / np.maximum(k0, 1e-3), lo, hi)
+    X = np.vstack([th, np.zeros_like(th), p1, p2])
+    V = np.vstack([p1, p2])
+    return s.ocp.pack(X, V, np.zeros((2, s.n + 1)))
+
+
+@dataclass
+class _Solved:
+    X: Array
+    V: Array
+    w: np.ndarray
+    iterations: int
+    nodes: np.ndarray
+    hold_from: int | None
+    met: bool
+
+
+def _solve(s: _Setup, nodes: np.ndarray, hold_from: int | None, x0: np.ndarray | None) -> _Solved:
+    nums, th_ref, k_ref, tau = _numbers(s, nodes, hold_from)
+    if x0 is None:
+        x0 = _initial_guess(s, th_ref, k_ref, tau)
+    t0 = time.perf_counter()
+    try:
+        sol = s.ocp.solver(x0=x0, **nums)
+    except RuntimeError as exc:
+        raise PlanningError(f"IPOPT raised: {exc}") from exc
+    stats = s.ocp.solver.stats()
+    ret = str(stats.get("return_status", "unknown"))
+    status = status_from_backend(ret, _IPOPT_STATUS)
+    iters = int(stats.get("iter_count", 0))
+    w = np.asarray(sol["x"], dtype=float).ravel()
+    if not stats.get("success", False) or not status.ok or not np.all(np.isfinite(w)):
+        if status.ok:
+            status = Status.NON_FINITE
+        report = SolveReport(status, ret, iters, time.perf_counter() - t0)
+        raise PlanningError(f"planning NLP not solved: {ret}", result=report)
+    X, V, _ = s.ocp.unpack(w)
+    met = _waypoints_met(s, X, nodes, hold_from)
+    return _Solved(X, V, w, iters, nodes, hold_from, met)
+
+
+def _errors(s: _Setup, X: Array, nodes: np.ndarray) -> tuple[Array, Array]:
+    """Angle [rad] and stiffness errors at the waypoint nodes, from numpy's forward map."""
+    idx = nodes.astype(int)
+    _, k = forward(s.params, X[2, idx], X[3, idx], 0.0)
+    return X[0, idx] - s.wp.angle, np.asarray(k) - s.wp.stiffness
+
+
+def _waypoints_met(s: _Setup, X: Array, nodes: np.ndarray, hold_from: int | None) -> bool:
+    e_th, e_k = _errors(s, X, nodes)
+    ok = bool(
+        np.all(np.abs(e_th) <= math.radians(s.config.angle_tol_deg) * (1 + 1e-3))
+        and np.all(np.abs(e_k) <= s.config.stiffness_tol * (1 + 1e-3))
+    )
+    if ok and hold_from is not None:
+        _, k = forward(s.params, X[2, hold_from:], X[3, hold_from:], 0.0)
+        ok = bool(
+            np.all(
+                np.abs(X[0, hold_from:] - s.wp.angle[-1])
+                <= math.radians(s.config.angle_tol_deg) * (1 + 1e-3)
+            )
+            and np.all(
+                np.abs(np.asarray(k) - s.wp.stiffness[-1]) <= s.config.stiffness_tol * (1 + 1e-3)
+            )
+        )
+    return ok
+
+
+def _commands(v: Array, t_rel: Array, dead_time: float) -> Array:
+    """Commands u(t) = v(t + dead time), holding v's last value past the end."""
+    return np.interp(t_rel + dead_time, t_rel, v)
+
+
+def check_plan(traj: Trajectory, params: JointParams, slew: float) -> list[str]:
+    """Independent checks of a plan's commands: finite, within bounds, within the slew.
+
+    Returns the list of problems (empty when the plan is sound).
+    """
+    problems: list[str] = []
+    if traj.p1 is None or traj.p2 is None:
+        return ["no pressures"]
+    dt = np.diff(traj.t)
+    for name, p in (("p1", traj.p1), ("p2", traj.p2)):
+        if not np.all(np.isfinite(p)):
+            problems.append(f"{name} not finite")
+            continue
+        if np.any(p < params.p_min) or np.any(p > params.p_max):
+            problems.append(f"{name} outside [{params.p_min_kpa}, {params.p_max_kpa}] kPa")
+        if p.size > 1 and np.any(np.abs(np.diff(p)) > slew * dt):
+            problems.append(f"{name} exceeds the slew limit {slew / 1e3:.1f} kPa/s")
+    for name in ("angle", "stiffness"):
+        if not np.all(np.isfinite(getattr(traj, name))):
+            problems.append(f"{name} not finite")
+    return problems
+
+
+def plan(
+    params: JointParams,
+    waypoints: Waypoints,
+    config: PlanConfig | None = None,
+) -> PlanResult:
+    """Plan a trajectory through ``waypoints`` that the joint can follow.
+
+    Parameters
+    ----------
+    params
+        Joint parameters (pressure bounds, stiffness floor).
+    waypoints
+        Targets in time (SI).
+    config
+        Objective, grid, limits, tolerances and the plant model (:class:`PlanConfig`).
+
+    Returns
+    -------
+    PlanResult
+        A checked plan; ``moved`` and ``missed`` say where it departs from the request.
+
+    Raises
+    ------
+    InvalidInputError
+        Bad input (before any solve).
+    PlanningError
+        The NLP was not solved to optimality (``result`` is a :class:`SolveReport`),
+        or the plan failed its independent checks.
+    """
+    t_start = time.perf_counter()
+    cfg = PlanConfig() if config is None else config
+    if not isinstance(params, JointParams):
+        raise InvalidInputError("params", "expected JointParams")
+    if not isinstance(waypoints, Waypoints):
+        raise InvalidInputError("waypoints", "expected Waypoints")
+    for i, k in enumerate(waypoints.stiffness):
+        if k < 0:
+            raise InvalidInputError("waypoints.stiffness", f"must be >= 0, got {k}", index=i)
+    dt = cfg.dt
+    span = float(waypoints.t[-1] - waypoints.t[0])
+    n = int(round(span / dt))
+    if n < 2:
+        raise InvalidInputError(
+            "waypoints.t", f"span {span} s is shorter than 2 intervals of {dt} s"
+        )
+    if n > 20000:
+        raise InvalidInputError("waypoints.t", f"too many intervals ({n}); raise dt")
+    nodes = np.rint((waypoints.t - waypoints.t[0]) / dt)
+    if np.any(np.diff(nodes) < 1):
+        j = int(np.argmax(np.diff(nodes) < 1)) + 1
+        raise InvalidInputError(
+            "waypoints.t", f"closer than dt = {dt} s to the previous one", index=j
+        )
+
+    wp, moved = feasibility_phase(params, waypoints, cfg)
+    pcfg = cfg.plant_config
+    plant_dt = pcfg.dt
+    dead_time = round(pcfg.regulator.dead_time / plant_dt) * plant_dt
+    n_hold = min(int(math.ceil(dead_time / dt - 1e-9)), n - 1)
+    ocp = get_ocp(params, _ocp_model(pcfg), n, dt)
+    s = _Setup(params, cfg, ocp, wp, n, n_hold, dead_time, cfg.slew())
+
+    result = _solve(s, nodes, None, None)
+    iterations = result.iterations
+    extra: dict[str, Any] = {}
+    if cfg.objective == "time" and result.met:
+        result, it, trials = _time_search(s, nodes, result)
+        iterations += it
+        extra["time_trials"] = trials
+
+    X, V = result.X, result.V
+    t_rel = np.arange(n + 1, dtype=np.float64) * dt
+    u1 = np.clip(_commands(V[0], t_rel, dead_time), params.p_min, params.p_max)
+    u2 = np.clip(_commands(V[1], t_rel, dead_time), params.p_min, params.p_max)
+    kk = np.arange(n + 1, dtype=float)
+    tau_nodes = np.interp(kk, result.nodes, wp.torque_or_zero)
+    _, k_plan = forward(params, X[2], X[3], 0.0)
+    traj = Trajectory(
+        t=waypoints.t[0] + t_rel,
+        angle=X[0].copy(),
+        stiffness=np.asarray(k_plan, dtype=float),
+        p1=u1,
+        p2=u2,
+        torque=None if wp.torque is None else tau_nodes,
+    )
+    problems = check_plan(traj, params, s.slew)
+    if problems:
+        raise PlanningError("plan failed its checks: " + "; ".join(problems))
+    used = Waypoints(waypoints.t[0] + result.nodes * dt, wp.angle, wp.stiffness, wp.torque)
+    e_th, e_k = _errors(s, X, result.nodes)
+    tol_th = math.radians(cfg.angle_tol_deg) * (1 + 1e-3)
+    missed = tuple(
+        int(i)
+        for i in np.flatnonzero(
+            (np.abs(e_th) > tol_th) | (np.abs(e_k) > cfg.stiffness_tol * (1 + 1e-3))
+        )
+    )
+    slope = np.maximum(np.abs(np.diff(u1)), np.abs(np.diff(u2))) / dt
+    arrival_node = result.hold_from if result.hold_from is not None else int(result.nodes[-1])
+    return PlanResult(
+        status=Status.OPTIMAL,
+        objective=cfg.objective,
+        trajectory=traj,
+        regulator_p1=X[2].copy(),
+        regulator_p2=X[3].copy(),
+        omega=X[1].copy(),
+        requested=waypoints,
+        waypoints=used,
+        moved=moved,
+        missed=missed,
+        waypoint_error_deg=np.degrees(e_th),
+        waypoint_error_k=e_k,
+        arrival=float(arrival_node * dt),
+        slew_limit=s.slew,
+        peak_slew=float(np.max(slope)) if slope.size else 0.0,
+        peak_pressure=float(max(np.max(u1), np.max(u2))),
+        pressure_time_integral=float(np.trapezoid(u1 + u2, dx=dt)),
+        dead_time=dead_time,
+        solve_time=time.perf_counter() - t_start,
+        iterations=iterations,
+        params=params,
+        config=cfg,
+        extra=extra,
+    )
+
+
+def _time_search(s: _Setup, nodes: np.ndarray, best: _Solved) -> tuple[_Solved, int, int]:
+    """Smallest arrival node M whose compressed schedule still meets every waypoint.
+
+    Bisection between the dead time and the track plan's arrival (which is met), each
+    trial warm-started from the best plan so far. Infeasible trials are not errors.
+    """
+    hi = int(nodes[-1])
+    lo = max(s.n_hold + 1, len(nodes) - 1)
+    iterations = 0
+    trials = 0
+    best = _Solved(best.X, best.V, best.w, best.iterations, nodes, hi, best.met)
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        scaled = np.rint(nodes * mid / nodes[-1])
+        if np.any(np.diff(scaled) < 1):
+            lo = mid
+            continue
+        trials += 1
+        try:
+            trial = _solve(s, scaled, mid, best.w)
+        except PlanningError:
+            lo = mid
+            continue
+        iterations += trial.iterations
+        if trial.met:
+            hi, best = mid, trial
+        else:
+            lo = mid
+    return best, iterations, trials

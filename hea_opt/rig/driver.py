@@ -79,6 +79,9 @@ class Driver(ABC):
         self._applied: tuple[float, float] | None = None
         self._ramping = False
         self._latched: RigFault | None = None
+        #: activate() clears a rig watchdog latch this session has not seen (the one every
+        #: session leaves behind when it stops talking); other faults need reset().
+        self.clear_stale_watchdog = True
 
     # -- hooks ----------------------------------------------------------------
     @abstractmethod
@@ -107,9 +110,21 @@ class Driver(ABC):
         self.state = DriverState.INACTIVE
 
     def activate(self) -> JointState:
-        """Arm: read the rig, then command exactly the measured pressures. Returns that state."""
+        """Arm: read the rig, then command exactly the measured pressures. Returns that state.
+
+        A latched rig watchdog found here (left by a previous session) is reset first,
+        unless ``clear_stale_watchdog`` is False; any other latched fault raises.
+        """
         self._require(DriverState.INACTIVE)
-        st = self.read()
+        try:
+            st = self.read()
+        except RigFault as exc:
+            if exc.code != FaultCode.WATCHDOG or not self.clear_stale_watchdog:
+                raise
+            # Not seen by this session: the latch a previous session left when it went quiet.
+            log.info("clearing the watchdog latch left on the rig by a previous session")
+            self.reset()
+            st = self.read()
         c = self.safety
         p1 = min(max(st.p1, c.p_min), c.p_max)
         p2 = min(max(st.p2, c.p_min), c.p_max)

@@ -7,6 +7,10 @@ non-finite or outside [p_min, p_max]. A read waits for the state answering its
 command; while waiting it re-sends the *same* datagram every ``retry_interval``
 (the rig answers a duplicate as stale, so a single lost datagram costs nothing),
 and after ``safety.timeout`` with no answer the host watchdog trips.
+
+A new session starts at seq 1; if the rig answers with a higher ``seq_echo`` (it
+accepted higher numbers from an earlier session, so our command was stale) the
+driver continues from there, so the rig never has to be restarted between sessions.
 """
 
 from __future__ import annotations
@@ -94,7 +98,7 @@ class UdpDriver(Driver):
         self.seq = 0
         self.rig_p_max_kpa = math.nan
         self.stats = {"sent": 0, "received": 0, "invalid": 0, "old_replies": 0,
-                      "retransmits": 0, "timeouts": 0}
+                      "retransmits": 0, "timeouts": 0, "resyncs": 0}
 
     @classmethod
     def from_url(cls, url: str, params: JointParams | None = None, **kw: object) -> UdpDriver:
@@ -161,6 +165,12 @@ class UdpDriver(Driver):
             if st.seq_echo != seq and not seq_newer(st.seq_echo, seq):
                 self.stats["old_replies"] += 1  # answers an earlier command
                 continue
+            if seq_newer(st.seq_echo, seq):
+                # The rig accepted higher numbers from an earlier session, so this command
+                # was stale: resynchronise, the next one is newer (PROTOCOL.md, stale rule).
+                log.info("resynchronising seq %d -> %d to the rig", seq, st.seq_echo)
+                self.seq = st.seq_echo
+                self.stats["resyncs"] += 1
             self.stats["received"] += 1
             if math.isnan(self.rig_p_max_kpa):
                 self.rig_p_max_kpa = st.p_max_kpa

@@ -53,13 +53,20 @@ def plot_push_test(results: Sequence[PushTestResult]) -> Figure:
     return fig
 
 
-def plot_step_test(results: Sequence[StepTestResult]) -> Figure:
+def plot_step_test(
+    results: Sequence[StepTestResult], labels: Sequence[str] | None = None
+) -> Figure:
     """Fig. 7: measured vs commanded angle, left side (negative angles) and right side,
-    mean +- SD over trials; dashed: the ideal (measured = commanded)."""
+    mean +- SD over trials; dashed: the ideal (measured = commanded). ``labels`` name the
+    results in the legend (default: stiffness and hysteresis)."""
     fig = _new_figure(figsize=(9.0, 4.0), layout="constrained")
     ax_l, ax_r = fig.subplots(1, 2)
     for i, res in enumerate(results):
-        label = f"K = {res.stiffness_cmd:g} Nm/rad, hysteresis {'on' if res.hysteresis else 'off'}"
+        label = (
+            labels[i]
+            if labels is not None
+            else f"K = {res.stiffness_cmd:g} Nm/rad, hysteresis {'on' if res.hysteresis else 'off'}"
+        )
         for ax, sign in ((ax_l, -1.0), (ax_r, 1.0)):
             rows = [r for r in res.rows if r.cmd_deg * sign > 0]
             if not rows:

@@ -34,4 +34,16 @@ TOL = {
     "sim_step_miss_deg": 0.5,
     # calibration on synthetic plant data vs the generating parameters, relative
     "sim_calib_rel": 0.01,
+    # --- planner (tests/test_planner_*.py) ---
+    # open-loop replay of a plan through the plant (no hysteresis, no mismatch) [deg RMS]
+    # (issue 4 asks 0.5 deg)
+    "plan_open_loop_rms_deg": 0.5,
+    # plant at a waypoint's time vs the plan's tolerance band, extra margin [deg]: the
+    # regulators' 200 Pa dead-band (0.44 deg/kPa -> 0.09 deg) plus the plant's 1 ms
+    # zero-order hold against the plan's first-order hold
+    "plan_plant_waypoint_deg": 0.2,
+    # the same in stiffness [N m/rad]: 200 Pa on each side moves K* by about 1e-3
+    "plan_plant_waypoint_k": 2e-3,
+    # a pressure read back from the CSV (9 significant digits), relative
+    "plan_csv_rel": 1e-8,
 }

@@ -248,3 +248,39 @@ def test_hard_stop_holds_the_arm() -> None:
     plant.reset(0.0, 0.0, 0.0)
     plant.advance(0.0, 0.0, 0.5)
     assert plant.theta == pytest.approx(PlantConfig().joint.theta_limit)
+
+
+@given(
+    st.lists(
+        st.tuples(st.floats(-2e6, 3e6), st.floats(-2e6, 3e6)), min_size=1, max_size=40
+    ),
+    st.booleans(),
+)
+def test_any_finite_commands_keep_the_state_finite(cmds: list[tuple[float, float]],
+                                                   hyst: bool) -> None:
+    """Total over finite input, including out-of-range and K* <= 0 (slack) pressures."""
+    cfg = PlantConfig().with_hysteresis(hyst)
+    plant = Plant(P, cfg, seed=1)
+    plant.reset(None, 100e3, 100e3)
+    for a, b in cmds:
+        for _ in range(25):
+            plant.step(a, b)
+        s = plant.read()
+        values = (s.angle, s.p1, s.p2, s.f1, s.f2, plant.theta, plant.omega)
+        assert all(math.isfinite(v) for v in values)
+        assert 0.0 <= plant.p1 <= cfg.regulator.p_hw_max
+        assert abs(plant.theta) <= cfg.joint.theta_limit
+        assert s.f1 >= 0.0 or cfg.sensor.force_noise_sd > 0
+
+
+@given(st.sampled_from([math.nan, math.inf, -math.inf]), st.booleans())
+def test_non_finite_commands_are_always_refused(bad: float, first: bool) -> None:
+    plant = Plant(P)
+    plant.reset(None, 1e5, 1e5)
+    before = (plant.theta, plant.p1, plant.p2, plant.t)
+    args = (bad, 1e5) if first else (1e5, bad)
+    with pytest.raises(InvalidInputError):
+        plant.step(*args)
+    with pytest.raises(InvalidInputError):
+        plant.advance(*args, 0.01)
+    assert (plant.theta, plant.p1, plant.p2, plant.t) == before

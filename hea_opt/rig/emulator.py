@@ -132,8 +132,8 @@ class RigCore:
         if (
             self.have_cmd
             and not self.latched
-            and (now - self.last_valid_t) * 1e3 > self.watchdog_ms
-        ):
+            and (now - self.last_valid_t) * 1e3 > self.watchdog_ms + 1e-9
+        ):  # (1e-9 ms: float time stamps, so that "exactly watchdog_ms" is not a trip)
             self.watchdog_tripped = True
             self._latch(FaultCode.WATCHDOG, self.safe_state)
 

@@ -108,6 +108,7 @@ class FakeTransport:
 
     def close(self) -> None:
         self.closed = True
+        self._queue.clear()  # like a socket: unread datagrams die with it
 
     def sendto(self, data: bytes) -> None:
         if self.write_error is not None:

@@ -284,3 +284,30 @@ def test_non_finite_commands_are_always_refused(bad: float, first: bool) -> None
     with pytest.raises(InvalidInputError):
         plant.advance(*args, 0.01)
     assert (plant.theta, plant.p1, plant.p2, plant.t) == before
+
+
+def test_payload_gravity_statics_and_frequency() -> None:
+    """Gravity: K (th - th*) + G sin(th - th_d) = 0 at rest; payload: w^2 = K / (J + m r^2)."""
+    m, rp, g = 0.05, 0.06, 9.81
+    cfg = _quiet().with_joint(payload_mass=m, payload_radius=rp, gravity=g,
+                              gravity_down_angle=0.0, damping=0.0)
+    p1, p2 = (float(x) for x in inverse_pressures(P, math.radians(40.0), 0.2))
+    plant = Plant(P, cfg)
+    plant.reset(None, p1, p2)
+    G = m * g * rp
+    th = plant.theta
+    assert 0.2 * (th - math.radians(40.0)) + G * math.sin(th) == pytest.approx(0.0, abs=1e-12)
+    assert th < math.radians(40.0)  # gravity pulls toward th_down = 0
+    # small oscillation about it: w^2 = (K + G cos th) / (J + m r^2); count zero crossings
+    plant.reset(th + 1e-4, p1, p2)
+    crossings = []
+    prev = plant.theta - th
+    for _ in range(3000):
+        plant.step(p1, p2)
+        cur = plant.theta - th
+        if prev > 0.0 >= cur:
+            crossings.append(plant.t)
+        prev = cur
+    period = (crossings[-1] - crossings[0]) / (len(crossings) - 1)
+    w = math.sqrt((0.2 + G * math.cos(th)) / (cfg.joint.inertia + m * rp**2))
+    assert period == pytest.approx(2 * math.pi / w, rel=2e-3)

@@ -139,3 +139,19 @@ def test_fit_inputs_are_validated() -> None:
     with pytest.raises(InvalidInputError) as exc:
         fit_spring([0.01, 0.02], [1.0, 2.0], order=2)
     assert exc.value.field == "order"
+
+
+def test_base_file_plant_table_is_kept(tmp_path: Path) -> None:
+    from hea_opt.sim import PlantConfig, plant_toml
+
+    base = tmp_path / "base.toml"
+    base.write_text(plant_toml(P, PlantConfig().with_regulator(dead_time=0.04)))
+    d, f = synthetic_spring_data(PolynomialForceLaw(P, CUBIC), seed=7)
+    csv_path = tmp_path / "s.csv"
+    write_csv(csv_path, ["displacement_m", "force_n"], [d, f])
+    out = tmp_path / "o.toml"
+    assert main(["calibrate", "spring", "--csv", str(csv_path), "--order", "3", "--params",
+                 str(base), "--out", str(out)]) == 0
+    _, cfg = load_plant_config(out)
+    assert cfg.regulator.dead_time == 0.04
+    assert cfg.spring.force_poly == pytest.approx(CUBIC, rel=1e-6)

@@ -270,16 +270,11 @@ def _calibrated_text(base: JointParams, base_cfg: Any, spring: Any, elong: Any, 
     from hea_opt.sim.config import plant_toml
 
     p, cfg = calibrated_params(base, spring, elong)
-    if base_cfg is not None:  # keep the base file's [plant] table, new spring if fitted
-        merged = (
-            base_cfg
-            if spring is None or spring.order == 1
-            else replace(base_cfg, spring=cfg.spring)
-        )
-        if spring is not None and spring.order == 1:
-            merged = replace(merged, spring=type(cfg.spring)())
-        return plant_toml(p, merged, comment=note)
-    return plant_toml(p, cfg, comment=note, spring_only=True)
+    if base_cfg is None:
+        return plant_toml(p, cfg, comment=note, spring_only=True)
+    # keep the base file's [plant] table; a spring fit replaces its force law
+    merged = base_cfg if spring is None else replace(base_cfg, spring=cfg.spring)
+    return plant_toml(p, merged, comment=note)
 
 
 def cmd_calibrate_spring(args: argparse.Namespace) -> int:

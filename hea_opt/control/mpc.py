@@ -1,0 +1,336 @@
+"""What the LTV-MPC and the NMPC share: options, the estimator, the QP and the fallback.
+
+One step (:meth:`MpcBase.step`):
+
+1. check the measurement (non-finite -> :class:`~hea_opt.errors.InvalidInputError`);
+2. EKF update with the command that acted during the last period (dead time known);
+3. predict the state over the dead time with the commands already sent (inside the QP
+   Function), linearise along a trajectory (the reference for the LTV-MPC, the shifted
+   previous solution for the NMPC), condense, update the QP in place, warm-start, solve;
+4. accept the answer only if the status is optimal, every entry finite and the hard
+   limits hold; otherwise, or when the deadline is overrun, send the fallback
+   (:mod:`hea_opt.control.fallback`) and reset the warm start. After ``max_failures``
+   consecutive failures the output carries ``fault=True``.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+from collections import deque
+from collections.abc import Callable
+from dataclasses import dataclass, field, fields, replace
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from hea_opt.control.backends import OsqpBackend, QpBackend, QpSolution, QrqpBackend
+from hea_opt.control.base import ControlOutput
+from hea_opt.control.estimator import EstimatorConfig, OffsetEstimator
+from hea_opt.control.fallback import feedforward_command, limit, shifted_plan_command
+from hea_opt.control.prediction import NU, NX, U_SCALE, ModelConfig, PredictionModel, default_blocks
+from hea_opt.control.qp import CondensedQp, QpData, QpWeights
+from hea_opt.errors import InvalidInputError, SolverError
+from hea_opt.model.equilibrium import forward, inverse_pressures
+from hea_opt.model.params import JointParams
+from hea_opt.status import Status
+from hea_opt.trajectory import Trajectory
+from hea_opt.types import JointState
+from hea_opt.validation import finite_scalar, positive_scalar
+
+Array = NDArray[np.float64]
+log = logging.getLogger(__name__)
+
+_WEIGHT_NAMES = {f.name for f in fields(QpWeights)}
+
+
+@dataclass
+class MpcDiagnostics:
+    """Running counters and the last step's details (read ``controller.diagnostics``)."""
+
+    steps: int = 0
+    solves: int = 0
+    failures: int = 0
+    consecutive_failures: int = 0
+    overruns: int = 0
+    fallbacks: int = 0
+    last_status: Status = Status.OPTIMAL
+    last_raw_status: str = ""
+    last_iterations: int = 0
+    last_qp_time: float = 0.0
+    plan: Array | None = None  # (NU, N) [Pa], the accepted plan
+    predicted_angle: Array | None = None  # (N,) [rad]
+    history: list[str] = field(default_factory=list)
+
+
+def _bool(name: str, v: Any) -> bool:
+    if not isinstance(v, bool):
+        raise InvalidInputError(name, f"expected true/false, got {v!r}")
+    return v
+
+
+class MpcBase:
+    """Shared machinery; see :class:`~hea_opt.control.ltv.LtvMpc` and
+    :class:`~hea_opt.control.nmpc.Nmpc` for the options."""
+
+    _extra_options: tuple[str, ...] = ()
+
+    def __init__(
+        self, params: JointParams, *, rate_hz: float, horizon: int, **options: Any
+    ) -> None:
+        self.params = params
+        self.rate_hz = positive_scalar("rate_hz", rate_hz)
+        self.dt = 1.0 / self.rate_hz
+        if isinstance(horizon, bool) or not isinstance(horizon, int | np.integer) or horizon < 2:
+            raise InvalidInputError("horizon", f"must be an int >= 2, got {horizon!r}")
+        self.n = n = int(horizon)
+        opts = dict(options)
+        known = {
+            "model", "weights", "estimator", "blocks", "con_stride", "jit", "backend",
+            "max_failures", "deadline", "clock",
+        } | _WEIGHT_NAMES | set(self._extra_options)
+        for key in opts:
+            if key not in known:
+                raise InvalidInputError(f"options.{key}", "unknown option")
+        self._extra = {k: opts.pop(k) for k in list(opts) if k in self._extra_options}
+        model_cfg = opts.pop("model", None) or ModelConfig()
+        if not isinstance(model_cfg, ModelConfig):
+            raise InvalidInputError("options.model", "expected a ModelConfig")
+        weights = opts.pop("weights", None) or QpWeights(
+            k_floor=params.k_floor, p_min=params.p_min, p_max=params.p_max
+        )
+        if not isinstance(weights, QpWeights):
+            raise InvalidInputError("options.weights", "expected a QpWeights")
+        wchanges = {k: finite_scalar(f"options.{k}", opts.pop(k)) for k in list(opts)
+                    if k in _WEIGHT_NAMES}
+        self.weights = replace(weights, **wchanges)
+        w = self.weights
+        if not (params.p_min <= w.p_min < w.p_max <= params.p_max):
+            raise InvalidInputError("options.p_max", "pressure bounds must lie inside the params'")
+        if w.slew <= 0:
+            raise InvalidInputError("options.slew", f"must be > 0, got {w.slew}")
+        est_cfg = opts.pop("estimator", None) or EstimatorConfig()
+        blocks = opts.pop("blocks", None)
+        blocks = default_blocks(n) if blocks is None else tuple(int(b) for b in blocks)
+        con_stride = int(opts.pop("con_stride", 5))
+        jit = _bool("options.jit", opts.pop("jit", True))
+        deadline = opts.pop("deadline", None)
+        self.deadline = self.dt if deadline is None else positive_scalar("options.deadline",
+                                                                         deadline)
+        backend = opts.pop("backend", None)
+        if backend is None or backend == "osqp":
+            backend = OsqpBackend(time_limit=self.deadline)
+        elif backend == "qrqp":
+            backend = QrqpBackend()
+        elif isinstance(backend, str):
+            raise InvalidInputError("options.backend", f"unknown backend {backend!r} (osqp, qrqp)")
+        self.backend: QpBackend = backend
+        mf = opts.pop("max_failures", 5)
+        if isinstance(mf, bool) or not isinstance(mf, int) or mf < 1:
+            raise InvalidInputError("options.max_failures", f"must be an int >= 1, got {mf!r}")
+        self.max_failures = mf
+        self.clock: Callable[[], float] = opts.pop("clock", None) or time.perf_counter
+
+        self.model = PredictionModel(params, self.dt, model_cfg)
+        self.qp = CondensedQp(self.model, n, blocks, con_stride=con_stride, jit=jit)
+        self.estimator = OffsetEstimator(self.model, est_cfg)
+        self.D = self.model.delay_steps
+        self._slew_step = w.slew * self.dt
+        k = np.arange(n + 1)
+        self._ix = np.minimum(self.D + k, n)  # reference index of predicted state k
+        self._ilead = np.minimum(self.D + k + 1, n)  # sample whose pressure a command leads to
+        self._setup_done = False
+        self.diagnostics = MpcDiagnostics()
+        self.reset()
+
+    # ------------------------------------------------------------------
+    def reset(self) -> None:
+        """Forget the estimator state, the plan, the warm start and the failure counts."""
+        self.estimator.reset()
+        self._sent: deque[Array] = deque(maxlen=self.D + 1)
+        self._plan: Array | None = None
+        self._plan_age = 0
+        self._warm: tuple[Array, Array | None] | None = None
+        self.diagnostics = MpcDiagnostics()
+        self._reset_linearisation()
+
+    def _reset_linearisation(self) -> None:
+        """Subclass hook: forget any stored trajectory."""
+
+    # ------------------------------------------------------------------
+    def _check_state(self, s: JointState) -> None:
+        for name in ("angle", "p1", "p2"):
+            v = getattr(s, name)
+            if not isinstance(v, int | float | np.floating) or not math.isfinite(float(v)):
+                raise InvalidInputError(f"state.{name}", f"must be finite, got {v!r}")
+
+    def _window(self, ref: Trajectory) -> Trajectory:
+        if ref.t.size == self.n + 1:
+            return ref
+        return ref.sample(ref.t[0] + self.dt * np.arange(self.n + 1))
+
+    def _feedforward(self, ref: Trajectory) -> tuple[Array, Array]:
+        """(p_eq, u_ff), each (NU, N+1) [Pa], clipped to the bounds.
+
+        p_eq: the static pressures of the reference samples (eqs (5)-(6)), the
+        pressures the regulators should reach. u_ff: the commands to send at each
+        sample: the reference's own p1/p2 when it carries them (a planner's commands
+        already lead the lag and dead time), else p_eq shifted by the dead time.
+        """
+        tau = 0.0 if ref.torque is None else ref.torque
+        e1, e2 = inverse_pressures(self.params, ref.angle, ref.stiffness, tau)
+        w = self.weights
+        p_eq = np.clip(np.vstack([e1, e2]), w.p_min, w.p_max)
+        if ref.p1 is not None and ref.p2 is not None:
+            u_ff = np.clip(np.vstack([ref.p1, ref.p2]), w.p_min, w.p_max)
+        else:
+            u_ff = p_eq[:, self._ilead]
+        return p_eq, u_ff
+
+    def _reference_linearisation(
+        self, ref: Trajectory, p_eq: Array, u_ff: Array
+    ) -> tuple[Array, Array]:
+        """States and inputs along the reference (the LTV-MPC's linearisation point)."""
+        ix = self._ix
+        th = ref.angle[ix]
+        om = np.gradient(th, self.dt)
+        X = np.vstack([th, om, p_eq[:, ix]])
+        return X, u_ff[:, : self.n]
+
+    def _linearisation(
+        self, ref: Trajectory, p_eq: Array, u_ff: Array
+    ) -> tuple[Array, Array]:
+        raise NotImplementedError
+
+    def _accepted(self, sol: QpSolution, X: Array, data: QpData) -> None:
+        """Subclass hook after an accepted solve."""
+
+    # ------------------------------------------------------------------
+    def _solve_qp(self, data: QpData) -> QpSolution:
+        if not self._setup_done:
+            P, A = self.qp.matrices(data)
+            self.backend.setup(P, data.q, A, data.l, data.u)
+            self._setup_done = True
+        else:
+            self.backend.update(data.q, data.l, data.u, data.Px, data.Ax)
+        if self._warm is not None:
+            self.backend.warm_start(*self._warm)
+        sol = self.backend.solve()
+        self.diagnostics.solves += 1
+        return sol
+
+    def _hard_limits_ok(self, z: Array, uprev: Array) -> bool:
+        """Independent check of the hard constraints on the solver's blocked inputs."""
+        w = self.weights
+        v = z[: self.qp.nv].reshape(-1, NU) * U_SCALE
+        # OSQP meets its constraints to eps (about 1e-4 bar here); anything beyond
+        # 1 kPa is not a rounding error but a broken answer. The command is then
+        # clipped exactly onto the limits (fallback.limit).
+        tol = 1e3
+        if np.any(v < w.p_min - tol) or np.any(v > w.p_max + tol):
+            return False
+        steps = np.diff(np.vstack([uprev, v]), axis=0)
+        return not bool(np.any(np.abs(steps) > self._slew_step + tol))
+
+    def _optimise(
+        self, xm: Array, d: Array, ubuf: Array, ref: Trajectory, p_eq: Array, u_ff: Array,
+        uprev: Array,
+    ) -> tuple[QpSolution, QpData | None, Array | None]:
+        """Linearise, build, solve (subclasses may iterate). Returns (solution, data, Xlin)."""
+        X, U = self._linearisation(ref, p_eq, u_ff)
+        yref = np.vstack([ref.angle[self._ix[1:]], ref.stiffness[self._ix[1:]]])
+        data = self.qp.build(xm, d, ubuf, X, U, yref, u_ff[:, : self.n], uprev, self.weights)
+        return self._solve_qp(data), data, X
+
+    def step(self, state: JointState, reference: Trajectory) -> ControlOutput:
+        """One control period: measurement and reference window in, pressures out."""
+        t0 = self.clock()
+        self._check_state(state)
+        diag = self.diagnostics
+        diag.steps += 1
+        ref = self._window(reference)
+        p_eq, u_ff = self._feedforward(ref)
+        if not self._sent:
+            first = np.array([state.p1, state.p2], dtype=float)
+            first = np.clip(first, self.weights.p_min, self.weights.p_max)
+            for _ in range(self.D + 1):
+                self._sent.append(first)
+            u_applied = None
+        else:
+            u_applied = self._sent[0]
+        z = self.estimator.update(float(state.angle), float(state.p1), float(state.p2),
+                                  u_applied)
+        xm, d = z[:NX].copy(), z[NX:].copy()
+        ubuf = np.array(list(self._sent)[1:]).T if self.D > 0 else np.zeros((NU, 1))
+        uprev = self._sent[-1]
+        w = self.weights
+        cmd: Array | None = None
+        status = Status.OPTIMAL
+        try:
+            sol, data, X = self._optimise(xm, d, ubuf, ref, p_eq, u_ff, uprev)
+            diag.last_raw_status = sol.raw_status
+            diag.last_iterations = sol.iterations
+            diag.last_qp_time = sol.solve_time
+            status = sol.status
+            if sol.found and sol.x is not None and self._hard_limits_ok(sol.x, uprev):
+                plan = self.qp.inputs(sol.x)
+                if data is not None and X is not None:
+                    self._accepted(sol, X, data)
+                    dX = (data.S @ sol.x[: self.qp.nv] + data.s0).reshape(self.n, NX).T
+                    diag.predicted_angle = X[0, 1:] + dX[0]
+                candidate = plan
+            else:
+                if status is Status.OPTIMAL:  # "solved" with a non-finite or out-of-limit x
+                    status = Status.NON_FINITE if (
+                        sol.x is None or not np.all(np.isfinite(sol.x))
+                    ) else Status.NUMERICAL_ERROR
+                candidate = None
+        except SolverError as exc:
+            log.warning("MPC solve failed: %s", exc)
+            status = Status.NUMERICAL_ERROR
+            candidate = None
+        elapsed = self.clock() - t0
+        if candidate is not None and elapsed > self.deadline:
+            diag.overruns += 1
+            status = Status.TIME_LIMIT
+            candidate = None
+            failed_by_time = True
+        else:
+            failed_by_time = False
+        if candidate is not None:
+            cmd = limit(candidate[:, 0], uprev, w.p_min, w.p_max, self._slew_step)
+            self._plan = candidate
+            self._plan_age = 0
+            diag.plan = candidate
+            diag.consecutive_failures = 0
+            self._warm = (sol.x, sol.y) if sol.x is not None else None
+            fallback = False
+        else:
+            diag.failures += 1
+            diag.consecutive_failures += 1
+            diag.fallbacks += 1
+            if not failed_by_time:
+                self._warm = None
+                self.backend.cold_start() if self._setup_done else None
+                self._reset_linearisation()
+            self._plan_age += 1
+            cmd = shifted_plan_command(self._plan, self._plan_age, uprev, w.p_min, w.p_max,
+                                       self._slew_step)
+            if cmd is None:
+                cmd = feedforward_command(u_ff[:, 0], uprev, w.p_min, w.p_max, self._slew_step)
+            fallback = True
+        diag.last_status = status
+        self._sent.append(cmd)
+        _, k_est = forward(self.params, xm[2], xm[3])
+        return ControlOutput(
+            p1=float(cmd[0]),
+            p2=float(cmd[1]),
+            status=status if fallback else Status.OPTIMAL,
+            solve_time=self.clock() - t0,
+            angle_est=float(xm[0]),
+            stiffness_est=float(k_est),
+            fallback=fallback,
+            fault=diag.consecutive_failures >= self.max_failures,
+        )

@@ -1,0 +1,204 @@
+"""The MPC prediction model: joint dynamics, regulator lag and dead time, in CasADi.
+
+State ``x = [theta, omega, p1, p2]`` [rad, rad/s, Pa, Pa], input ``u = [p1_cmd, p2_cmd]``
+[Pa], offset (disturbance) ``d = [tau_d, dp1, dp2]`` [N m, Pa, Pa], held constant over
+the horizon::
+
+    J omega' = -K*(p) (theta - theta*(p)) - b omega - tau_d        (paper's sign of tau)
+    p_i'     = (u_i(t - T_d) + dp_i - p_i) / T(p_i),   T(p) = lag + lag_per_pa * p
+
+theta*(p) and K*(p) are the paper's forward map (eqs (2)-(4) read forward, tau = 0).
+Outputs are the angle and the model stiffness K*(p). The dead time is kept out of
+the optimisation: the state is predicted over it with the commands already sent.
+
+The sample step is integrated with ``substeps`` RK4 steps inside one CasADi
+Function (the 10-30 Hz, lightly damped mechanical mode is not Euler material at
+100 Hz). :func:`build_condensed_qp` eliminates the states of the multiple-shooting
+QP linearised at given state/input trajectories (the condensed QP in move-blocked
+inputs and two slacks), as one CasADi Function.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+from numpy.typing import NDArray
+
+from hea_opt.errors import InvalidInputError
+from hea_opt.model.params import JointParams
+from hea_opt.validation import finite_scalar
+
+Array = NDArray[np.float64]
+
+NX = 4  # theta, omega, p1, p2
+NU = 2  # p1_cmd, p2_cmd
+ND = 3  # tau_d, dp1, dp2
+#: Input scale inside the QP [Pa]: the QP's input variables are in bar.
+U_SCALE = 1e5
+
+
+@dataclass(frozen=True)
+class ModelConfig:
+    """Controller-side model of the rig's dynamics (defaults follow the simulated rig).
+
+    Attributes
+    ----------
+    inertia
+        Joint inertia [kg m^2].
+    damping
+        Viscous damping b [N m s/rad].
+    lag, lag_per_pa
+        Regulator time constant ``lag + lag_per_pa * p`` [s], [s/Pa].
+    dead_time
+        Regulator transport delay [s]; rounded to whole control periods.
+    substeps
+        RK4 steps per control period.
+    """
+
+    inertia: float = 2.3e-5
+    damping: float = 3e-4
+    lag: float = 0.040
+    lag_per_pa: float = 3e-7
+    dead_time: float = 0.030
+    substeps: int = 4
+
+    def __post_init__(self) -> None:
+        for name in ("inertia", "damping", "lag", "lag_per_pa", "dead_time"):
+            v = finite_scalar(f"model.{name}", getattr(self, name))
+            if v < 0 or (v == 0 and name in ("inertia", "lag")):
+                raise InvalidInputError(f"model.{name}", f"must be > 0, got {v}")
+            object.__setattr__(self, name, v)
+        if isinstance(self.substeps, bool) or not isinstance(self.substeps, int) or not (
+            1 <= self.substeps <= 50
+        ):
+            raise InvalidInputError(
+                "model.substeps", f"must be an int in 1..50, got {self.substeps!r}"
+            )
+
+
+def theta_star_sym(p: JointParams, p1: ca.SX, p2: ca.SX) -> ca.SX:
+    """Equilibrium angle theta*(P) [rad] (eq (2), tau = 0): linear in the pressures."""
+    return (p.k1 * p.c1 * p1 - p.k2 * p.c2 * p2) / ((p.k1 + p.k2) * p.r)
+
+
+def k_star_sym(p: JointParams, p1: ca.SX, p2: ca.SX) -> ca.SX:
+    """Model stiffness K*(P) [N m/rad]: eqs (3)-(4) at theta*(P)."""
+    th = theta_star_sym(p, p1, p2)
+    s1 = p.x01 + p.r * th
+    s2 = p.x02 - p.r * th
+    return p.r**2 * (p.k1 * (1 - p.c1 * p1 / s1) + p.k2 * (1 - p.c2 * p2 / s2))
+
+
+class PredictionModel:
+    """The discretised model and its derivatives, as CasADi Functions.
+
+    Parameters
+    ----------
+    params
+        The controller's joint parameters.
+    dt
+        Control period [s].
+    config
+        Dynamics not in :class:`JointParams` (inertia, damping, regulator).
+    """
+
+    def __init__(self, params: JointParams, dt: float, config: ModelConfig | None = None) -> None:
+        self.params = params
+        self.dt = float(dt)
+        self.config = config or ModelConfig()
+        self.delay_steps = int(round(self.config.dead_time / self.dt))
+        x = ca.SX.sym("x", NX)
+        u = ca.SX.sym("u", NU)
+        d = ca.SX.sym("d", ND)
+        self._x, self._u, self._d = x, u, d
+        xdot = self._ode(x, u, d)
+        self.ode = ca.Function("ode", [x, u, d], [xdot], ["x", "u", "d"], ["xdot"])
+        xk = self._discrete(x, u, d)
+        self.F = ca.Function("F", [x, u, d], [xk], ["x", "u", "d"], ["xf"])
+        self.F_jac = ca.Function(
+            "F_jac",
+            [x, u, d],
+            [xk, ca.jacobian(xk, x), ca.jacobian(xk, u), ca.jacobian(xk, d)],
+            ["x", "u", "d"],
+            ["xf", "A", "B", "Bd"],
+        )
+        ks = k_star_sym(params, x[2], x[3])
+        self.k_star = ca.Function("k_star", [x], [ks])
+        self.k_star_grad = ca.Function("k_star_grad", [x], [ca.gradient(ks, x)])
+
+    def _ode(self, x: ca.SX, u: ca.SX, d: ca.SX) -> ca.SX:
+        p, cfg = self.params, self.config
+        th, om, p1, p2 = x[0], x[1], x[2], x[3]
+        ths = theta_star_sym(p, p1, p2)
+        ks = k_star_sym(p, p1, p2)
+        acc = (-ks * (th - ths) - cfg.damping * om - d[0]) / cfg.inertia
+        t1 = cfg.lag + cfg.lag_per_pa * ca.fmax(p1, 0)
+        t2 = cfg.lag + cfg.lag_per_pa * ca.fmax(p2, 0)
+        return ca.vertcat(om, acc, (u[0] + d[1] - p1) / t1, (u[1] + d[2] - p2) / t2)
+
+    def _discrete(self, x: ca.SX, u: ca.SX, d: ca.SX) -> ca.SX:
+        """One control period, discretised exactly for piecewise-frozen coefficients.
+
+        Pressures: the first-order lag with its time constant frozen at the start of
+        the period (exact for a constant time constant). Mechanics: the damped
+        oscillator ``J th'' = -K (th - th_eq) - b th'`` with K frozen at the period's
+        mean pressure and th_eq = theta*(p) - tau_d / K held at its mean over the
+        period (the exact zero-order-hold solution, trigonometric or hyperbolic).
+        """
+        p, cfg, dt = self.params, self.config, self.dt
+        th, om, p1, p2 = x[0], x[1], x[2], x[3]
+        t1 = cfg.lag + cfg.lag_per_pa * ca.fmax(p1, 0)
+        t2 = cfg.lag + cfg.lag_per_pa * ca.fmax(p2, 0)
+        p1n = p1 + (1 - ca.exp(-dt / t1)) * (u[0] + d[1] - p1)
+        p2n = p2 + (1 - ca.exp(-dt / t2)) * (u[1] + d[2] - p2)
+        pm1 = 0.5 * (p1 + p1n)
+        pm2 = 0.5 * (p2 + p2n)
+        K = k_star_sym(p, pm1, pm2)
+        # the equilibrium angle under the offset torque; K is kept away from 0 only here
+        k_safe = ca.if_else(ca.fabs(K) > 1e-6, K, 1e-6)
+        th_eq = theta_star_sym(p, pm1, pm2) - d[0] / k_safe
+        sig = cfg.damping / (2 * cfg.inertia)
+        wd2 = K / cfg.inertia - sig**2
+        a = ca.sqrt(ca.fabs(wd2))
+        # c = cos/cosh(a dt), sn = sin(a dt)/a or sinh(a dt)/a (analytic in wd2)
+        small = ca.fabs(wd2) < 1e-9
+        c = ca.if_else(wd2 > 0, ca.cos(a * dt), ca.cosh(a * dt))
+        trig = ca.if_else(wd2 > 0, ca.sin(a * dt), ca.sinh(a * dt))
+        sn = ca.if_else(small, dt, trig / ca.if_else(small, 1, a))
+        e = ca.exp(-sig * dt)
+        w2 = K / cfg.inertia
+        e_th = th - th_eq
+        th_n = th_eq + e * ((c + sig * sn) * e_th + sn * om)
+        om_n = e * (-w2 * sn * e_th + (c - sig * sn) * om)
+        return ca.vertcat(th_n, om_n, p1n, p2n)
+
+    # numpy conveniences -------------------------------------------------------
+    def step(self, x: Array, u: Array, d: Array) -> Array:
+        """One control period of the nonlinear model."""
+        return np.asarray(self.F(x, u, d)).ravel()
+
+    def stiffness(self, x: Array) -> float:
+        """K*(p) [N m/rad] of the state's pressures."""
+        return float(self.k_star(x))
+
+
+def default_blocks(n: int) -> tuple[int, ...]:
+    """Move-blocking pattern for a horizon of ``n`` steps: short blocks first.
+
+    For n = 50: (1, 1, 2, 2, 3, 4, 5, 7, 10, 15).
+    """
+    base = [1, 1, 2, 2, 3, 4, 5, 7, 10, 15]
+    if n >= sum(base):
+        base[-1] += n - sum(base)
+        return tuple(base)
+    out: list[int] = []
+    left = n
+    for b in base:
+        if left <= 0:
+            break
+        take = min(b, left)
+        out.append(take)
+        left -= take
+    return tuple(out)

@@ -1,0 +1,413 @@
+"""The condensed, move-blocked MPC QP shared by the LTV-MPC and the NMPC.
+
+The multiple-shooting QP linearised at a state/input trajectory (Xlin, Ulin) has its
+states eliminated (condensed) by one CasADi Function: it predicts the state over the
+dead time with the commands already sent, linearises every stage (with the shooting
+defects ``F(Xlin_k, Ulin_k) - Xlin_{k+1}``) and returns the affine map from the blocked
+inputs v to the predicted states. The QP matrices are then assembled with a few numpy
+(BLAS) products into a fixed sparsity pattern, so the solver is set up once and only
+its values are updated.
+
+Decision vector ``z = [v, s_th, s_k]``: v = the NU x nb blocked inputs [bar], column
+by block; s_th [rad] and s_k [N m/rad] the slacks of the soft angle limits and the
+stiffness floor (L-infinity exact penalty: one slack per kind over the horizon).
+
+Cost (1/N times the sum over k = 1..N)::
+
+    w_angle (th_k - th_ref)^2 + w_stiffness (K_k - K_ref)^2
+    + w_rate |u_k - u_{k-1}|^2 + w_ff |u_k - u_ff,k|^2    (u in bar)
+    + soft_penalty (s_th + s_k) + soft_quadratic (s_th^2 + s_k^2)
+
+Hard: p_min <= u <= p_max, |u_k - u_{k-1}| <= slew dt. Soft (every ``con_stride``-th
+step): th_min - s_th <= th_k <= th_max + s_th, K_k >= k_floor - s_k. s >= 0.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import logging
+import os
+import subprocess
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+import scipy.sparse as sp
+from numpy.typing import NDArray
+
+from hea_opt.control.prediction import ND, NU, NX, U_SCALE, PredictionModel
+from hea_opt.errors import InvalidInputError
+
+Array = NDArray[np.float64]
+log = logging.getLogger(__name__)
+
+BIG = np.inf  # OSQP maps inf to its own infinity; a finite 1e20 would wreck its scaling
+
+
+@dataclass(frozen=True)
+class QpWeights:
+    """Weights and limits of the MPC QP (SI units; inputs in bar inside the cost).
+
+    Attributes
+    ----------
+    w_angle
+        Angle tracking weight [1/rad^2].
+    w_stiffness
+        Stiffness tracking weight [(rad/(N m))^2].
+    w_rate
+        Input move weight [1/bar^2].
+    w_ff
+        Pull toward the feedforward pressures [1/bar^2].
+    soft_penalty
+        Exact (linear) penalty on each slack [per rad, per N m/rad].
+    soft_quadratic
+        Small quadratic slack penalty that keeps the QP strictly convex.
+    angle_min, angle_max
+        Soft angle limits [rad].
+    k_floor
+        Soft stiffness floor [N m/rad].
+    p_min, p_max
+        Hard pressure bounds [Pa].
+    slew
+        Hard command slew limit [Pa/s].
+    """
+
+    w_angle: float = 1.0 / np.radians(0.5) ** 2
+    w_stiffness: float = 1.0 / 0.01**2
+    w_rate: float = 5.0
+    w_ff: float = 0.5
+    soft_penalty: float = 1e5
+    soft_quadratic: float = 1.0
+    angle_min: float = np.radians(-100.0)
+    angle_max: float = np.radians(100.0)
+    k_floor: float = 0.0
+    p_min: float = 0.0
+    p_max: float = 300e3
+    slew: float = 2.0e6
+
+
+def _cache_dir() -> Path:
+    root = os.environ.get("HEA_OPT_CACHE") or os.path.join(
+        os.environ.get("XDG_CACHE_HOME") or os.path.expanduser("~/.cache"), "hea_opt"
+    )
+    path = Path(root)
+    path.mkdir(parents=True, exist_ok=True)
+    return path
+
+
+def compile_function(fun: ca.Function, enabled: bool = True) -> ca.Function:
+    """The same Function compiled to native code with gcc, cached on disk by content.
+
+    Falls back to the CasADi virtual machine (slower, same numbers) when no compiler
+    is available or compilation fails.
+    """
+    if not enabled:
+        return fun
+    try:
+        with tempfile.TemporaryDirectory() as tmp:
+            cg = ca.CodeGenerator(f"{fun.name()}.c", {"with_header": False})
+            cg.add(fun)
+            cg.generate(tmp + os.sep)
+            src = Path(tmp, f"{fun.name()}.c").read_text()
+        digest = hashlib.sha256(src.encode()).hexdigest()[:20]
+        so = _cache_dir() / f"{fun.name()}_{digest}.so"
+        if not so.exists():
+            cdir = _cache_dir()
+            c_path = cdir / f"{fun.name()}_{digest}_{os.getpid()}.c"
+            c_path.write_text(src)
+            tmp_so = cdir / f".{so.name}.{os.getpid()}"
+            subprocess.run(
+                ["gcc", "-O2", "-fPIC", "-shared", str(c_path), "-o", str(tmp_so)],
+                check=True,
+                capture_output=True,
+                timeout=600,
+            )
+            os.replace(tmp_so, so)
+            c_path.unlink(missing_ok=True)
+        return ca.external(fun.name(), str(so))
+    except (OSError, subprocess.SubprocessError, RuntimeError) as exc:
+        log.warning("native compilation of %s failed (%s); using the CasADi VM", fun.name(), exc)
+        return fun
+
+
+def sensitivity_function(model: PredictionModel, n: int, blocks: tuple[int, ...]) -> ca.Function:
+    """(x_meas, d, ubuf, Xlin, Ulin) -> (x0, S, s0, Kl, gK).
+
+    x0: the state after the dead time; S (NX*N x NU*nb), s0 (NX*N): the linearised
+    prediction ``X[:, 1:] - Xlin[:, 1:] = S v + s0`` (stacked by step); Kl (N) and gK
+    (2 x N): K*(p) and its pressure gradient at Xlin[:, 1:].
+    """
+    nb = len(blocks)
+    nv = NU * nb
+    D = model.delay_steps
+    xm = ca.SX.sym("x_meas", NX)
+    d = ca.SX.sym("d", ND)
+    ubuf = ca.SX.sym("ubuf", NU, max(D, 1))
+    Xlin = ca.SX.sym("Xlin", NX, n + 1)
+    Ulin = ca.SX.sym("Ulin", NU, n)
+    x0 = xm
+    for j in range(D):
+        x0 = model.F(x0, ubuf[:, j], d)
+    block_of = np.repeat(np.arange(nb), blocks)
+    S = ca.SX.zeros(NX, nv)
+    s0 = x0 - Xlin[:, 0]
+    S_rows = []
+    s_rows = []
+    Kl = []
+    gK = []
+    for k in range(n):
+        xf, A, B, _ = model.F_jac(Xlin[:, k], Ulin[:, k], d)
+        j = int(block_of[k])
+        Bv = ca.SX.zeros(NX, nv)
+        Bv[:, NU * j : NU * j + NU] = B * U_SCALE
+        S = ca.mtimes(A, S) + Bv
+        s0 = ca.mtimes(A, s0) - ca.mtimes(B, Ulin[:, k]) + (xf - Xlin[:, k + 1])
+        S_rows.append(S)
+        s_rows.append(s0)
+        Kl.append(model.k_star(Xlin[:, k + 1]))
+        gK.append(model.k_star_grad(Xlin[:, k + 1])[2:4])
+    return ca.Function(
+        f"hea_mpc_sens_{n}_" + "_".join(str(b) for b in blocks),
+        [xm, d, ubuf, Xlin, Ulin],
+        [x0, ca.densify(ca.vertcat(*S_rows)), ca.vertcat(*s_rows), ca.vertcat(*Kl),
+         ca.horzcat(*gK)],
+        ["x_meas", "d", "ubuf", "Xlin", "Ulin"],
+        ["x0", "S", "s0", "Kl", "gK"],
+    )
+
+
+@dataclass
+class QpData:
+    """Values of one QP instance (in the fixed pattern) and what is needed to read it."""
+
+    Px: Array
+    q: Array
+    Ax: Array
+    l: Array
+    u: Array
+    x0: Array  # state after the dead time
+    S: Array
+    s0: Array
+
+
+class CondensedQp:
+    """Builds the condensed QP of one MPC step into a fixed sparsity pattern.
+
+    Parameters
+    ----------
+    model
+        The prediction model.
+    n
+        Horizon [steps].
+    blocks
+        Move-blocking pattern (block lengths, summing to n).
+    con_stride
+        Soft output constraints at every ``con_stride``-th step (and the last).
+    jit
+        Compile the sensitivity Function to native code.
+    """
+
+    def __init__(
+        self,
+        model: PredictionModel,
+        n: int,
+        blocks: tuple[int, ...],
+        con_stride: int = 5,
+        jit: bool = True,
+    ) -> None:
+        if sum(blocks) != n or any(int(b) < 1 for b in blocks):
+            raise InvalidInputError("blocks", f"must be >= 1 and sum to N = {n}, got {blocks}")
+        if con_stride < 1:
+            raise InvalidInputError("con_stride", f"must be >= 1, got {con_stride}")
+        self.model = model
+        self.n = n
+        self.blocks = tuple(int(b) for b in blocks)
+        nb = len(self.blocks)
+        self.nb = nb
+        self.nv = nv = NU * nb
+        self.nz = nz = nv + 2
+        self.sens_sym = sensitivity_function(model, n, self.blocks)
+        self.sens = compile_function(self.sens_sym, jit)
+        steps = list(range(con_stride - 1, n, con_stride))
+        if n - 1 not in steps:
+            steps.append(n - 1)
+        self.con_steps = np.array(steps, dtype=int)
+        nc = len(steps)
+        # expansion from blocks to steps: u (NU*N, step-major) = E v
+        block_of = np.repeat(np.arange(nb), self.blocks)
+        E = np.zeros((NU * n, nv))
+        for k in range(n):
+            for i in range(NU):
+                E[NU * k + i, NU * block_of[k] + i] = 1.0
+        self.E = E
+        # differences between consecutive steps' inputs: Dv - [uprev; 0...]
+        Dm = np.zeros((NU * n, nv))
+        for k in range(n):
+            for i in range(NU):
+                Dm[NU * k + i] = E[NU * k + i] - (E[NU * (k - 1) + i] if k > 0 else 0.0)
+        self.Dm = Dm
+        # constraint matrix, dense then a fixed pattern
+        m = 2 * nv + 2 + 3 * nc
+        self.m = m
+        A = np.zeros((m, nz))
+        A[:nv, :nv] = np.eye(nv)
+        for j in range(nb):
+            for i in range(NU):
+                r = nv + NU * j + i
+                A[r, NU * j + i] = 1.0
+                if j > 0:
+                    A[r, NU * (j - 1) + i] = -1.0
+        A[2 * nv, nv] = 1.0
+        A[2 * nv + 1, nv + 1] = 1.0
+        r0 = 2 * nv + 2
+        self.rows_th_lo = r0 + 3 * np.arange(nc)
+        self.rows_th_hi = self.rows_th_lo + 1
+        self.rows_k = self.rows_th_lo + 2
+        A[self.rows_th_lo, :nv] = 1.0
+        A[self.rows_th_hi, :nv] = 1.0
+        A[self.rows_k, :nv] = 1.0
+        A[self.rows_th_lo, nv] = 1.0
+        A[self.rows_th_hi, nv] = -1.0
+        A[self.rows_k, nv + 1] = 1.0
+        self._A_dense = A
+        mask = A != 0
+        self.A_pattern = sp.csc_matrix(mask.astype(float))
+        self.A_pattern.sort_indices()
+        cols = np.repeat(np.arange(nz), np.diff(self.A_pattern.indptr))
+        self._A_flat = self.A_pattern.indices * nz + cols  # index into A.ravel() (C order)
+        self._A_const = A.copy()
+        P_mask = np.triu(np.ones((nz, nz)))
+        self.P_pattern = sp.csc_matrix(P_mask)
+        self.P_pattern.sort_indices()
+        pcols = np.repeat(np.arange(nz), np.diff(self.P_pattern.indptr))
+        self._P_flat = self.P_pattern.indices * nz + pcols
+        self._l = np.empty(m)
+        self._u = np.empty(m)
+        self._DtD = self.Dm.T @ self.Dm
+        self._EtE = self.E.T @ self.E
+        self._Dt0 = self.Dm.T[:, :NU].copy()
+        self._Et = self.E.T.copy()
+        # zero-copy evaluation of the sensitivity Function (column-major buffers)
+        D = max(model.delay_steps, 1)
+        self._in = [
+            np.zeros(NX), np.zeros(ND), np.zeros((NU, D), order="F"),
+            np.zeros((NX, n + 1), order="F"), np.zeros((NU, n), order="F"),
+        ]
+        self._out = [
+            np.zeros(NX), np.zeros((NX * n, nv), order="F"), np.zeros(NX * n),
+            np.zeros(n), np.zeros((2, n), order="F"),
+        ]
+        self._buf, self._eval = self.sens.buffer()
+        for i, a in enumerate(self._in):
+            self._buf.set_arg(i, memoryview(a.reshape(-1, order="F")))
+        for i, a in enumerate(self._out):
+            self._buf.set_res(i, memoryview(a.reshape(-1, order="F")))
+
+    def evaluate(
+        self, x_meas: Array, d: Array, ubuf: Array, Xlin: Array, Ulin: Array
+    ) -> tuple[Array, Array, Array, Array, Array]:
+        """The sensitivity Function on numpy arrays (copied in; outputs are views, reused)."""
+        ins = self._in
+        ins[0][:] = x_meas
+        ins[1][:] = d
+        if self.model.delay_steps > 0:
+            ins[2][:] = ubuf
+        ins[3][:] = Xlin
+        ins[4][:] = Ulin
+        self._eval()
+        x0, S, s0, Kl, gK = self._out
+        return x0, S, s0, Kl, gK
+
+    def build(
+        self,
+        x_meas: Array,
+        d: Array,
+        ubuf: Array,
+        Xlin: Array,
+        Ulin: Array,
+        yref: Array,
+        uff: Array,
+        uprev: Array,
+        w: QpWeights,
+    ) -> QpData:
+        """All QP values for one step. Arrays: Xlin (NX, N+1), Ulin (NU, N), yref (2, N)
+        (angle [rad], stiffness [N m/rad] at steps 1..N), uff (NU, N) [Pa], uprev (NU) [Pa]."""
+        n, nv, nz = self.n, self.nv, self.nz
+        x0, S, s0, Kl, gK = self.evaluate(x_meas, d, ubuf, Xlin, Ulin)
+        # outputs: angle and K*(p) as affine maps of v
+        G_th = S[0::NX]
+        e_th = Xlin[0, 1:] + s0[0::NX] - yref[0]
+        G_k = gK[0][:, None] * S[2::NX] + gK[1][:, None] * S[3::NX]
+        k_lin = Kl + gK[0] * s0[2::NX] + gK[1] * s0[3::NX]
+        e_k = k_lin - yref[1]
+        inv_n = 1.0 / n
+        uff_flat = uff.T.ravel() / U_SCALE
+        H = np.zeros((nz, nz))
+        H[:nv, :nv] = (
+            w.w_angle * (G_th.T @ G_th)
+            + w.w_stiffness * (G_k.T @ G_k)
+            + w.w_rate * self._DtD
+            + w.w_ff * self._EtE
+        )
+        H[nv, nv] = H[nv + 1, nv + 1] = w.soft_quadratic
+        H *= 2.0 * inv_n
+        q = np.empty(nz)
+        q[:nv] = (
+            2.0
+            * inv_n
+            * (
+                w.w_angle * (G_th.T @ e_th)
+                + w.w_stiffness * (G_k.T @ e_k)
+                - w.w_rate * (self._Dt0 @ (uprev / U_SCALE))
+                - w.w_ff * (self._Et @ uff_flat)
+            )
+        )
+        q[nv:] = w.soft_penalty * inv_n
+        A = self._A_const
+        c = self.con_steps
+        A[self.rows_th_lo, :nv] = G_th[c]
+        A[self.rows_th_hi, :nv] = G_th[c]
+        A[self.rows_k, :nv] = G_k[c]
+        lo, hi = self._l, self._u
+        lo[:nv] = w.p_min / U_SCALE
+        hi[:nv] = w.p_max / U_SCALE
+        sl = w.slew * self.model.dt / U_SCALE
+        lo[nv : 2 * nv] = -sl
+        hi[nv : 2 * nv] = sl
+        lo[nv : nv + NU] += uprev / U_SCALE
+        hi[nv : nv + NU] += uprev / U_SCALE
+        lo[2 * nv : 2 * nv + 2] = 0.0
+        hi[2 * nv : 2 * nv + 2] = BIG
+        th0 = Xlin[0, 1:][c] + s0[0::NX][c]
+        lo[self.rows_th_lo] = w.angle_min - th0
+        hi[self.rows_th_lo] = BIG
+        lo[self.rows_th_hi] = -BIG
+        hi[self.rows_th_hi] = w.angle_max - th0
+        lo[self.rows_k] = w.k_floor - k_lin[c]
+        hi[self.rows_k] = BIG
+        return QpData(
+            Px=H.ravel()[self._P_flat],
+            q=q,
+            Ax=A.ravel()[self._A_flat],
+            l=lo.copy(),
+            u=hi.copy(),
+            x0=x0.copy(),
+            S=S.copy(),
+            s0=s0.copy(),
+        )
+
+    def inputs(self, z: Array) -> Array:
+        """Per-step inputs (NU, N) [Pa] of a solution z."""
+        return (self.E @ z[: self.nv]).reshape(self.n, NU).T * U_SCALE
+
+    def matrices(self, data: QpData) -> tuple[sp.csc_matrix, sp.csc_matrix]:
+        """P (upper triangle) and A as sparse matrices with the fixed pattern."""
+        P = sp.csc_matrix(
+            (data.Px, self.P_pattern.indices, self.P_pattern.indptr), shape=(self.nz, self.nz)
+        )
+        A = sp.csc_matrix(
+            (data.Ax, self.A_pattern.indices, self.A_pattern.indptr), shape=(self.m, self.nz)
+        )
+        return P, A

@@ -4,6 +4,13 @@
 dt (1 ms); see ``docs/simulator.md`` for the model, the defaults and the sign convention.
 """
 
+from hea_opt.sim.calibration import (
+    ElongationFit,
+    SpringFit,
+    calibrated_params,
+    fit_elongation,
+    fit_spring,
+)
 from hea_opt.sim.config import (
     HysteresisConfig,
     JointDynamicsConfig,
@@ -15,10 +22,29 @@ from hea_opt.sim.config import (
     plant_config_from_mapping,
     plant_toml,
 )
+from hea_opt.sim.experiments import (
+    PushTestResult,
+    SimulationResult,
+    StepTestResult,
+    push_test,
+    simulate,
+    step_test,
+)
 from hea_opt.sim.forcelaw import ForceLaw, PaperForceLaw, PolynomialForceLaw, make_force_law
 from hea_opt.sim.plant import Plant, Probe
 
 __all__ = [
+    "ElongationFit",
+    "PushTestResult",
+    "SimulationResult",
+    "SpringFit",
+    "StepTestResult",
+    "calibrated_params",
+    "fit_elongation",
+    "fit_spring",
+    "push_test",
+    "simulate",
+    "step_test",
     "ForceLaw",
     "HysteresisConfig",
     "JointDynamicsConfig",

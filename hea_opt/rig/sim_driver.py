@@ -67,6 +67,11 @@ class SimDriver(Driver):
         self._n = 0
         self.commands: int = 0
 
+    @property
+    def command(self) -> tuple[float, float]:
+        """The pressures the plant's regulators are being commanded now [Pa]."""
+        return self._cmd
+
     def _open(self) -> None:
         if self.plant is None:
             from hea_opt.sim import Plant, PlantConfig

@@ -34,8 +34,15 @@ def test_plan_feasible_exit_0_and_csv(tmp_path: Path, capsys: pytest.CaptureFixt
     assert rc == 0
     summary = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert summary["feasible"] is True and summary["moved"] == []
-    for key in ("peak_slew_kpa_per_s", "peak_pressure_kpa", "pressure_time_integral_kpa_s",
-                "duration_s", "solve_s", "status", "objective"):
+    for key in (
+        "peak_slew_kpa_per_s",
+        "peak_pressure_kpa",
+        "pressure_time_integral_kpa_s",
+        "duration_s",
+        "solve_s",
+        "status",
+        "objective",
+    ):
         assert key in summary
     header = out.read_text().splitlines()[0]
     assert header == "t_s,angle_deg,stiffness_nm_per_rad,p1_kpa,p2_kpa"
@@ -44,13 +51,16 @@ def test_plan_feasible_exit_0_and_csv(tmp_path: Path, capsys: pytest.CaptureFixt
     assert tr.t[0] == 0.0 and tr.t[-1] == pytest.approx(1.0)
     assert tr.p1 is not None and tr.p2 is not None
     # the summary's peak pressure is the CSV's
-    assert summary["peak_pressure_kpa"] == pytest.approx(max(tr.p1.max(), tr.p2.max()) / 1e3,
-                                                         rel=1e-6)
+    assert summary["peak_pressure_kpa"] == pytest.approx(
+        max(tr.p1.max(), tr.p2.max()) / 1e3, rel=1e-6
+    )
     assert png.stat().st_size > 10_000
 
 
 def test_plan_moved_exit_3_still_writes(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
-    wp = write(tmp_path / "wp.csv", "t_s,angle_deg,stiffness_nm_per_rad\n0,0,0.3\n0.5,0,0.95\n1,0,0.3\n")
+    wp = write(
+        tmp_path / "wp.csv", "t_s,angle_deg,stiffness_nm_per_rad\n0,0,0.3\n0.5,0,0.95\n1,0,0.3\n"
+    )
     out = tmp_path / "traj.csv"
     rc = main(["plan", str(wp), "--out", str(out)])
     assert rc == 3
@@ -62,8 +72,23 @@ def test_plan_moved_exit_3_still_writes(tmp_path: Path, capsys: pytest.CaptureFi
 def test_plan_options(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
     wp = write(tmp_path / "wp.csv", GOOD)
     out = tmp_path / "traj.csv"
-    rc = main(["plan", str(wp), "--out", str(out), "--dt", "0.02", "--objective", "energy",
-               "--slew", "500", "--k-max", "0.6:1.0:0.25", "--json"])
+    rc = main(
+        [
+            "plan",
+            str(wp),
+            "--out",
+            str(out),
+            "--dt",
+            "0.02",
+            "--objective",
+            "energy",
+            "--slew",
+            "500",
+            "--k-max",
+            "0.6:1.0:0.25",
+            "--json",
+        ]
+    )
     assert rc == 0  # the corridor [0.6, 1.0] s leaves every waypoint feasible
     summary = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert summary["objective"] == "energy" and summary["dt_s"] == pytest.approx(0.02)
@@ -131,8 +156,14 @@ def test_corridor_parse() -> None:
 def test_bad_options_exit_2(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
     wp = write(tmp_path / "wp.csv", GOOD)
     out = tmp_path / "traj.csv"
-    for extra in (["--dt", "nan"], ["--slew", "-5"], ["--objective", "fast"],
-                  ["--k-max", "1:2"], ["--params", "nope"], ["--angle-limits", "5"]):
+    for extra in (
+        ["--dt", "nan"],
+        ["--slew", "-5"],
+        ["--objective", "fast"],
+        ["--k-max", "1:2"],
+        ["--params", "nope"],
+        ["--angle-limits", "5"],
+    ):
         rc = main(["plan", str(wp), "--out", str(out), *extra])
         assert rc == 2, extra
     assert not out.exists()

@@ -41,7 +41,9 @@ def replay(traj: Trajectory, config: PlantConfig | None = None, torque: float = 
     """
     assert traj.p1 is not None and traj.p2 is not None
     plant = Plant(
-        PARAMS, config or PlantConfig(), seed=0,
+        PARAMS,
+        config or PlantConfig(),
+        seed=0,
         external_torque=(lambda t: torque) if torque else None,
     )
     plant.reset(theta=None, p1=float(traj.p1[0]), p2=float(traj.p2[0]))
@@ -128,7 +130,9 @@ def test_planned_stiffness_is_the_forward_map_of_the_regulator_pressures(
 def test_energy_saves_pressure_time_integral(plans: dict[str, PlanResult]) -> None:
     def pti(tr: Trajectory) -> float:
         assert tr.p1 is not None and tr.p2 is not None
-        return float(np.sum(0.5 * (tr.p1[1:] + tr.p1[:-1] + tr.p2[1:] + tr.p2[:-1]) * np.diff(tr.t)))
+        return float(
+            np.sum(0.5 * (tr.p1[1:] + tr.p1[:-1] + tr.p2[1:] + tr.p2[:-1]) * np.diff(tr.t))
+        )
 
     e, t = pti(plans["energy"].trajectory), pti(plans["track"].trajectory)
     assert e < 0.95 * t
@@ -217,14 +221,14 @@ def test_known_load_is_planned_for() -> None:
     j = int(np.argmin(np.abs(t - 1.2)))
     assert abs(math.degrees(th[j]) - 20.0) <= 0.5 + TOL["plan_plant_waypoint_deg"]
     planned = np.interp(t, r.trajectory.t, r.trajectory.angle)
-    assert math.degrees(float(np.sqrt(np.mean((th - planned) ** 2)))) <= TOL[
-        "plan_open_loop_rms_deg"
-    ]
+    assert (
+        math.degrees(float(np.sqrt(np.mean((th - planned) ** 2)))) <= TOL["plan_open_loop_rms_deg"]
+    )
 
 
 def test_failed_solve_is_a_planning_error(monkeypatch: pytest.MonkeyPatch) -> None:
     from hea_opt.planner import ocp as ocp_mod
-    from hea_opt.planner.core import SolveReport
+    from hea_opt.planner.result import SolveReport
 
     class FakeSolver:
         calls = 0
@@ -234,8 +238,11 @@ def test_failed_solve_is_a_planning_error(monkeypatch: pytest.MonkeyPatch) -> No
             return {"x": np.zeros(kw["lbx"].size)}
 
         def stats(self) -> dict:
-            return {"success": False, "return_status": "Maximum_Iterations_Exceeded",
-                    "iter_count": 300}
+            return {
+                "success": False,
+                "return_status": "Maximum_Iterations_Exceeded",
+                "iter_count": 300,
+            }
 
     real = ocp_mod.get_ocp
 
@@ -288,7 +295,12 @@ def test_bad_input_refused_before_any_solve() -> None:
         plan(PARAMS, Waypoints.from_degrees([0.0, 1.0], [0.0, 0.0], [0.3, -0.1]))
     with pytest.raises(InvalidInputError):
         plan(PARAMS, Waypoints.from_degrees([0.0, 0.005, 1.0], [0.0, 0.0, 0.0], [0.3] * 3))
-    for kw in ({"dt": 0.0}, {"objective": "fast"}, {"slew_kpa_per_s": float("inf")},
-               {"angle_limits_deg": (10.0, -10.0)}, {"angle_tol_deg": float("nan")}):
+    for kw in (
+        {"dt": 0.0},
+        {"objective": "fast"},
+        {"slew_kpa_per_s": float("inf")},
+        {"angle_limits_deg": (10.0, -10.0)},
+        {"angle_tol_deg": float("nan")},
+    ):
         with pytest.raises(InvalidInputError):
             PlanConfig(**kw)  # type: ignore[arg-type]

@@ -5,16 +5,10 @@ CSV) and :class:`PlanConfig`; output :class:`PlanResult` (its ``trajectory`` is 
 :class:`hea_opt.trajectory.Trajectory` carrying the pressure commands).
 """
 
-from hea_opt.planner.core import (
-    OBJECTIVES,
-    MovedWaypoint,
-    PlanConfig,
-    PlanResult,
-    SolveReport,
-    check_plan,
-    feasibility_phase,
-    plan,
-)
+from hea_opt.planner.config import OBJECTIVES, PlanConfig
+from hea_opt.planner.core import check_plan, plan
+from hea_opt.planner.feasibility import feasibility_phase
+from hea_opt.planner.result import MovedWaypoint, PlanResult, SolveReport
 from hea_opt.planner.waypoints import Corridor, Waypoints, read_waypoints
 
 __all__ = [

@@ -29,27 +29,37 @@ from __future__ import annotations
 import logging
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from hea_opt.errors import InvalidInputError, PlanningError
-from hea_opt.model.equilibrium import forward, inverse_pressures, stiffness_band
+from hea_opt.model.equilibrium import forward, inverse_pressures
 from hea_opt.model.params import JointParams
-from hea_opt.model.solve import solve_pressures
+from hea_opt.planner.config import OBJECTIVES, PlanConfig
+from hea_opt.planner.feasibility import feasibility_phase, static_load
 from hea_opt.planner.ocp import NP, NU, P_SCALE, Ocp, OcpModel, get_ocp
-from hea_opt.planner.waypoints import Corridor, Waypoints
+from hea_opt.planner.result import MovedWaypoint, PlanResult, SolveReport
+from hea_opt.planner.waypoints import Waypoints
 from hea_opt.sim.config import PlantConfig
 from hea_opt.status import Status, status_from_backend
 from hea_opt.trajectory import Trajectory
-from hea_opt.validation import finite_scalar, positive_scalar
 
 log = logging.getLogger(__name__)
 Array = NDArray[np.float64]
 
-OBJECTIVES = ("track", "energy", "time")
+__all__ = [
+    "OBJECTIVES",
+    "MovedWaypoint",
+    "PlanConfig",
+    "PlanResult",
+    "SolveReport",
+    "check_plan",
+    "feasibility_phase",
+    "plan",
+]
 
 _IPOPT_STATUS: dict[str, Status] = {
     "Solve_Succeeded": Status.OPTIMAL,
@@ -84,288 +94,6 @@ _W_SMOOTH = 5.0
 _RHO = 1.0e4
 # margin kept inside the slew limit so IPOPT's constraint tolerance never shows
 _SLEW_MARGIN = 1e-6
-
-
-@dataclass(frozen=True)
-class PlanConfig:
-    """How to plan.
-
-    Attributes
-    ----------
-    dt
-        Output and OCP interval [s]; default 10 ms.
-    objective
-        ``"track"``, ``"energy"`` or ``"time"`` (module docstring).
-    slew_kpa_per_s
-        Pressure slew limit on each command [kPa/s]; None = the regulators' slower
-        rate (``min(fill_rate, exhaust_rate)`` of ``plant.regulator``).
-    angle_limits_deg
-        Allowed joint angles [deg] along the whole plan.
-    corridors
-        Stiffness corridors (``k_max`` / ``k_min`` over a time window).
-    angle_tol_deg, stiffness_tol
-        Half-widths of the band each waypoint must be met in [deg], [N m/rad].
-    plant
-        The joint and regulator model to plan through; None = ``PlantConfig()``.
-        The OCP uses its inertia, damping, dead time and lag (tau, tau_per_pa); the
-        dead-band and rate limits are not modelled (the slew limit keeps the rate
-        limits inactive when it is at or below them).
-    terminal_rest
-        End at rest with the regulators settled (holding the last command keeps
-        the joint there).
-    """
-
-    dt: float = 0.01
-    objective: str = "track"
-    slew_kpa_per_s: float | None = None
-    angle_limits_deg: tuple[float, float] = (-90.0, 90.0)
-    corridors: tuple[Corridor, ...] = ()
-    angle_tol_deg: float = 0.5
-    stiffness_tol: float = 0.02
-    plant: PlantConfig | None = None
-    terminal_rest: bool = True
-
-    def __post_init__(self) -> None:
-        dt = positive_scalar("dt", self.dt)
-        if not 1e-3 <= dt <= 0.1:
-            raise InvalidInputError("dt", f"must be in [0.001, 0.1] s, got {dt}")
-        object.__setattr__(self, "dt", dt)
-        if self.objective not in OBJECTIVES:
-            raise InvalidInputError(
-                "objective", f"expected one of {', '.join(OBJECTIVES)}, got {self.objective!r}"
-            )
-        if self.slew_kpa_per_s is not None:
-            object.__setattr__(self, "slew_kpa_per_s", positive_scalar("slew", self.slew_kpa_per_s))
-        lims = tuple(self.angle_limits_deg)
-        if len(lims) != 2:
-            raise InvalidInputError("angle_limits_deg", f"expected (lo, hi), got {lims!r}")
-        lo = finite_scalar("angle_limits_deg", lims[0])
-        hi = finite_scalar("angle_limits_deg", lims[1])
-        if not -180.0 < lo < hi < 180.0:
-            raise InvalidInputError("angle_limits_deg", f"need -180 < lo < hi < 180, got {lims}")
-        object.__setattr__(self, "angle_limits_deg", (lo, hi))
-        object.__setattr__(self, "corridors", tuple(self.corridors))
-        for i, c in enumerate(self.corridors):
-            if not isinstance(c, Corridor):
-                raise InvalidInputError("corridors", "expected a Corridor", index=i)
-        object.__setattr__(
-            self, "angle_tol_deg", positive_scalar("angle_tol_deg", self.angle_tol_deg)
-        )
-        object.__setattr__(
-            self, "stiffness_tol", positive_scalar("stiffness_tol", self.stiffness_tol)
-        )
-        if self.plant is not None and not isinstance(self.plant, PlantConfig):
-            raise InvalidInputError("plant", "expected a PlantConfig")
-
-    @property
-    def plant_config(self) -> PlantConfig:
-        return PlantConfig() if self.plant is None else self.plant
-
-    def slew(self) -> float:
-        """The slew limit in force [Pa/s]."""
-        if self.slew_kpa_per_s is not None:
-            return self.slew_kpa_per_s * 1e3
-        reg = self.plant_config.regulator
-        rate = min(reg.fill_rate, reg.exhaust_rate)
-        return rate if math.isfinite(rate) else 3.0e6
-
-
-@dataclass(frozen=True)
-class MovedWaypoint:
-    """A waypoint the feasibility phase moved: index, and (angle [rad], stiffness) before/after."""
-
-    index: int
-    t: float
-    angle_from: float
-    stiffness_from: float
-    angle_to: float
-    stiffness_to: float
-    reason: str
-
-    def to_dict(self) -> dict[str, Any]:
-        return {
-            "index": self.index,
-            "t_s": self.t,
-            "reason": self.reason,
-            "from": {"angle_deg": math.degrees(self.angle_from), "stiffness": self.stiffness_from},
-            "to": {"angle_deg": math.degrees(self.angle_to), "stiffness": self.stiffness_to},
-        }
-
-
-@dataclass(frozen=True)
-class SolveReport:
-    """What a failed solve left: status, IPOPT's return status, iterations, time [s]."""
-
-    status: Status
-    return_status: str
-    iterations: int
-    solve_time: float
-
-
-@dataclass(frozen=True)
-class PlanResult:
-    """A checked plan.
-
-    Attributes
-    ----------
-    status
-        Always ``Status.OPTIMAL`` (anything else raises :class:`PlanningError`).
-    objective
-        The objective used.
-    trajectory
-        Angle [rad], stiffness K*(p) [N m/rad] and the pressure *commands* p1, p2 [Pa]
-        on the plan's grid (commands lead the regulator output by the dead time).
-    regulator_p1, regulator_p2, omega
-        Planned regulator output pressures [Pa] and joint speed [rad/s].
-    requested, waypoints
-        The waypoints as asked, and as planned (after the feasibility phase).
-    moved
-        Waypoints the feasibility phase moved.
-    missed
-        Indices of waypoints not met within tolerance (dynamically out of reach).
-    waypoint_error_deg, waypoint_error_k
-        Planned minus target at each waypoint's node [deg], [N m/rad].
-    arrival
-        Time the last waypoint is reached and held [s] (its node time).
-    slew_limit, peak_slew, peak_pressure
-        [Pa/s], [Pa/s], [Pa] of the commands.
-    pressure_time_integral
-        Integral of p1 + p2 (commands) over the plan [Pa s], the energy proxy.
-    dead_time
-        Dead time the commands were shifted by [s].
-    solve_time, iterations
-        Total wall time of :func:`plan` [s]; IPOPT iterations summed over solves.
-    params, config
-        What it was planned with.
-    """
-
-    status: Status
-    objective: str
-    trajectory: Trajectory
-    regulator_p1: Array
-    regulator_p2: Array
-    omega: Array
-    requested: Waypoints
-    waypoints: Waypoints
-    moved: tuple[MovedWaypoint, ...]
-    missed: tuple[int, ...]
-    waypoint_error_deg: Array
-    waypoint_error_k: Array
-    arrival: float
-    slew_limit: float
-    peak_slew: float
-    peak_pressure: float
-    pressure_time_integral: float
-    dead_time: float
-    solve_time: float
-    iterations: int
-    params: JointParams
-    config: PlanConfig
-    extra: dict[str, Any] = field(default_factory=dict)
-
-    @property
-    def feasible(self) -> bool:
-        """Every waypoint was feasible as asked and is met within tolerance."""
-        return not self.moved and not self.missed
-
-    def summary(self) -> dict[str, Any]:
-        """A JSON-ready summary (kPa, deg, s at this edge)."""
-        return {
-            "feasible": self.feasible,
-            "status": self.status.value,
-            "objective": self.objective,
-            "moved": [m.to_dict() for m in self.moved],
-            "missed": list(self.missed),
-            "n_waypoints": len(self.requested),
-            "duration_s": self.trajectory.duration,
-            "arrival_s": self.arrival,
-            "dt_s": float(self.trajectory.t[1] - self.trajectory.t[0]),
-            "peak_slew_kpa_per_s": self.peak_slew / 1e3,
-            "slew_limit_kpa_per_s": self.slew_limit / 1e3,
-            "peak_pressure_kpa": self.peak_pressure / 1e3,
-            "pressure_time_integral_kpa_s": self.pressure_time_integral / 1e3,
-            "max_waypoint_error_deg": float(np.max(np.abs(self.waypoint_error_deg))),
-            "max_waypoint_error_nm_per_rad": float(np.max(np.abs(self.waypoint_error_k))),
-            "dead_time_s": self.dead_time,
-            "solve_s": self.solve_time,
-            "iterations": self.iterations,
-        }
-
-
-# feasibility phase -----------------------------------------------------------
-def _corridor_range(corridors: tuple[Corridor, ...], t: float) -> tuple[float, float]:
-    lo, hi = -math.inf, math.inf
-    for c in corridors:
-        if c.t0 <= t <= c.t1:
-            if c.kind == "k_max":
-                hi = min(hi, c.value)
-            else:
-                lo = max(lo, c.value)
-    return lo, hi
-
-
-def feasibility_phase(
-    params: JointParams, wp: Waypoints, config: PlanConfig
-) -> tuple[Waypoints, tuple[MovedWaypoint, ...]]:
-    """Move every infeasible waypoint to its nearest feasible point; report each by index.
-
-    Order: clip the angle into the angle limits; the core's rule (keep the angle if
-    any stiffness is feasible there and clip the stiffness into the band, else the
-    nearest reachable angle); then clip the stiffness into any corridor active at
-    the waypoint's time, where that leaves the band non-empty.
-    """
-    lo_deg, hi_deg = config.angle_limits_deg
-    lo, hi = math.radians(lo_deg), math.radians(hi_deg)
-    tau = wp.torque_or_zero
-    angles = wp.angle.copy()
-    ks = wp.stiffness.copy()
-    moved: list[MovedWaypoint] = []
-    for i in range(len(wp)):
-        th0, k0 = float(angles[i]), float(ks[i])
-        th, k = th0, k0
-        reasons = []
-        if not lo <= th <= hi:
-            th = min(max(th, lo), hi)
-            reasons.append("angle limits")
-        # the plant's load law: a load tau deflects the arm by -tau / K from th*(P), so
-        # (th, K, tau) is reachable iff (th + tau / K, K) is at no load (same rule there)
-        t_s = _static_load(config, float(tau[i]), th)
-        shift = t_s / max(k, 1e-6) if t_s else 0.0
-        sol = solve_pressures(params, th + shift, k, 0.0)
-        if not sol.status.ok:
-            if sol.nearest is None:
-                raise PlanningError(f"waypoint {i}: nothing is feasible near it", result=sol)
-            k2 = sol.nearest.stiffness
-            th2 = sol.nearest.angle - (t_s / max(k2, 1e-6) if t_s else 0.0)
-            if not lo <= th2 <= hi:
-                raise PlanningError(
-                    f"waypoint {i}: its nearest feasible point ({math.degrees(th2):.2f} deg) "
-                    "is outside the angle limits",
-                    result=sol,
-                )
-            th, k = th2, k2
-            reasons.append("envelope")
-        c_lo, c_hi = _corridor_range(config.corridors, float(wp.t[i]))
-        if not c_lo <= k <= c_hi and not t_s:
-            b_lo, b_hi = stiffness_band(params, th, 0.0)
-            lo_k, hi_k = max(float(b_lo), c_lo), min(float(b_hi), c_hi)
-            if np.isfinite(b_lo) and lo_k <= hi_k:
-                k = min(max(k, lo_k), hi_k)
-                reasons.append("corridor")
-        if reasons:
-            angles[i], ks[i] = th, k
-            moved.append(MovedWaypoint(i, float(wp.t[i]), th0, k0, th, k, ", ".join(reasons)))
-            log.info("waypoint %d moved (%s)", i, ", ".join(reasons))
-    return Waypoints(wp.t, angles, ks, wp.torque), tuple(moved)
-
-
-def _static_load(config: PlanConfig, tau: Any, theta: Any) -> Any:
-    """Load plus gravity torque at rest at ``theta`` [N m] (paper's sign)."""
-    j = config.plant_config.joint
-    g = j.gravity_moment
-    if not g:
-        return tau
-    return tau + g * np.sin(np.asarray(theta) - j.gravity_down_angle)
 
 
 # the NLP's numbers -----------------------------------------------------------
@@ -471,7 +199,7 @@ def _numbers(
 def _initial_guess(s: _Setup, th_ref: Array, k_ref: Array, tau: Array) -> np.ndarray:
     """Static inverse of the interpolated reference, clipped to the bounds (eqs (5)-(6))."""
     p = s.params
-    load = _static_load(s.config, tau, th_ref)
+    load = static_load(s.config, tau, th_ref)
     k_safe = np.maximum(k_ref, 1e-3)
     p1, p2 = inverse_pressures(p, th_ref + load / k_safe, k_ref, 0.0)
     p1 = np.clip(p1, p.p_min, p.p_max)
@@ -719,7 +447,7 @@ def _time_search(s: _Setup, nodes: np.ndarray, best: _Solved) -> tuple[_Solved, 
             continue
         trials += 1
         try:
-            trial = _solve(s, scaled, mid, best.w)
+            trial = _solve(s, scaled, mid, None)
         except PlanningError:
             lo = mid
             continue

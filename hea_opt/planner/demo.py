@@ -5,7 +5,8 @@ from __future__ import annotations
 from pathlib import Path
 
 from hea_opt.model.params import PRESETS
-from hea_opt.planner.core import PlanConfig, plan
+from hea_opt.planner.config import PlanConfig
+from hea_opt.planner.core import plan
 from hea_opt.planner.waypoints import Corridor, Waypoints
 
 #: stiff while carrying out to 40 deg, compliant (<= 0.15 Nm/rad) near a person at -30 deg
@@ -41,7 +42,6 @@ def demo_part(out: Path) -> None:
             f"-> {csv_path.name}, {png.name}"
         )
     saving = 100.0 * (
-        1.0
-        - results["energy"].pressure_time_integral / results["track"].pressure_time_integral
+        1.0 - results["energy"].pressure_time_integral / results["track"].pressure_time_integral
     )
     print(f"    energy objective saves {saving:.1f} % of the pressure-time integral")

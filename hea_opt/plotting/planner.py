@@ -14,7 +14,7 @@ if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
     from hea_opt.model.envelope import Envelope
-    from hea_opt.planner.core import PlanResult
+    from hea_opt.planner.result import PlanResult
 
 
 def _new_figure(**kw: Any) -> Figure:

@@ -281,7 +281,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
     if sol.p1 is not None and sol.p2 is not None:
         print(
             f"    CasADi solve: P1 = {sol.p1 / 1e3:.1f} kPa, P2 = {sol.p2 / 1e3:.1f} kPa "
-            f"({sol.solve_time * 1e6:.0f} us)"
+            f"(first call, incl. building the CasADi functions: {sol.solve_time * 1e3:.1f} ms)"
         )
     print("[2] feasible envelope and pressure map")
     for p in write_model_figures(params, out, "paper"):

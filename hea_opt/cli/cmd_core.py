@@ -292,9 +292,8 @@ def cmd_demo(args: argparse.Namespace) -> int:
             module = importlib.import_module(module_name)
         except ModuleNotFoundError:
             continue
-        print(
-            f"[{step}] {module.__doc__.strip().splitlines()[0] if module.__doc__ else module_name}"
-        )
+        title = module.__doc__.strip().splitlines()[0] if module.__doc__ else module_name
+        print(f"[{step}] {title.replace('``', '')}")
         sys.stdout.flush()
         module.demo_part(out)
         step += 1

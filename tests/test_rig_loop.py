@@ -199,3 +199,17 @@ def test_bad_arguments_refused_before_anything_moves() -> None:
             run_closed_loop(d, Scripted(clock), REF, **kw)  # type: ignore[arg-type]
         assert info.value.field == field
     assert plant.commands == []
+
+
+def test_plot_run_returns_a_figure() -> None:
+    from matplotlib.figure import Figure
+
+    from hea_opt.plotting.run import plot_run
+
+    d, plant, clock = sim("hold")
+    res = run_closed_loop(d, Scripted(clock), REF, rate_hz=50.0)
+    fig = plot_run(res)
+    assert isinstance(fig, Figure) and len(fig.axes) == 4
+    # the pressure panel shows the bounds
+    ys = {round(line.get_ydata()[0], 6) for line in fig.axes[2].get_lines()[4:]}
+    assert ys == {P.p_min_kpa, P.p_max_kpa}

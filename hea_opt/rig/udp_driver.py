@@ -97,6 +97,8 @@ class UdpDriver(Driver):
         self.retry_interval = retry_interval
         self.seq = 0
         self.rig_p_max_kpa = math.nan
+        #: how long the last unanswered command was waited for [s] (>= safety.timeout)
+        self.last_timeout_wait = math.nan
         self.stats = {"sent": 0, "received": 0, "invalid": 0, "old_replies": 0,
                       "retransmits": 0, "timeouts": 0, "resyncs": 0}
 
@@ -139,14 +141,15 @@ class UdpDriver(Driver):
         self._sendto(mode, p1, p2, watchdog_ms)
 
     def _fetch(self, mode: Mode, p1: float, p2: float, timeout: float) -> JointState | None:
-        seq, data = self._sendto(mode, p1, p2)
         t0 = self.clock.now()
+        seq, data = self._sendto(mode, p1, p2)
         deadline = t0 + timeout
         next_retry = t0 + self.retry_interval
         while True:
             now = self.clock.now()
             if now >= deadline:
                 self.stats["timeouts"] += 1
+                self.last_timeout_wait = now - t0
                 return None
             if now >= next_retry:
                 self.transport.sendto(data)

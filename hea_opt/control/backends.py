@@ -17,7 +17,7 @@ import math
 import time
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
-from typing import Protocol
+from typing import Any, Protocol
 
 import numpy as np
 import scipy.sparse as sp
@@ -144,7 +144,7 @@ class OsqpBackend:
         self._n = P.shape[0]
         self._m = A.shape[0]
 
-    def _s(self):  # type: ignore[no-untyped-def]
+    def _s(self) -> Any:
         if self._solver is None:
             raise InvalidInputError("backend", "setup() must be called before use")
         return self._solver
@@ -179,7 +179,7 @@ class QrqpBackend:
     def __init__(self, max_iter: int = 100) -> None:
         self.max_iter = max_iter
         self.calls = 0
-        self._solver = None
+        self._solver: Any = None
         self._x0: Array | None = None
         self._lam: Array | None = None
 

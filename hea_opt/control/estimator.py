@@ -15,13 +15,12 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from hea_opt.control.prediction import ND, NU, NX, PredictionModel
+from hea_opt.control.prediction import ND, NU, NX, PredictionModel, bind_buffers
 from hea_opt.errors import InvalidInputError
 from hea_opt.validation import finite_scalar
 
 Array = NDArray[np.float64]
 NZ = NX + ND
-_MEASURED = np.array([0, 2, 3])  # theta, p1, p2
 
 
 @dataclass(frozen=True)
@@ -77,14 +76,13 @@ class OffsetEstimator:
             )
         )
         self.R = np.diag(np.square([c.angle_sd, c.pressure_sd, c.pressure_sd]))
-        self._buf, self._eval = model.F_jac.buffer()
-        self._in = [np.zeros(NX), np.zeros(NU), np.zeros(ND)]
-        self._out = [np.zeros(NX), np.zeros((NX, NX), order="F"), np.zeros((NX, NU), order="F"),
-                     np.zeros((NX, ND), order="F")]
-        for i, a in enumerate(self._in):
-            self._buf.set_arg(i, memoryview(a))
-        for i, a in enumerate(self._out):
-            self._buf.set_res(i, memoryview(a.reshape(-1, order="F")))
+        self._r = (c.angle_sd**2, c.pressure_sd**2, c.pressure_sd**2)
+        self._in: list[Array] = [np.zeros(NX), np.zeros(NU), np.zeros(ND)]
+        self._out: list[Array] = [
+            np.zeros(NX), np.zeros((NX, NX), order="F"), np.zeros((NX, NU), order="F"),
+            np.zeros((NX, ND), order="F"),
+        ]
+        self._eval = bind_buffers(model.F_jac, self._in, self._out)
         self._Phi = np.eye(NZ)
         self.z = np.zeros(NZ)
         self.P = np.eye(NZ)
@@ -130,14 +128,13 @@ class OffsetEstimator:
         Phi[:NX, NX:] = Bd
         z = self.z
         z[:NX] = xf
-        P = Phi @ self.P @ Phi.T + self.Q
-        # measured: theta, p1, p2 (indices 0, 2, 3)
-        idx = _MEASURED
-        innov = np.array([angle - z[0], p1 - z[2], p2 - z[3]])
-        PHt = P[:, idx]
-        S = PHt[idx, :] + self.R
-        K = np.linalg.solve(S, PHt.T).T
-        z += K @ innov
-        P -= K @ PHt.T
-        self.P = 0.5 * (P + P.T)
+        P = Phi @ self.P @ Phi.T
+        P += self.Q
+        # the measurement noises are independent: three scalar updates (theta, p1, p2)
+        for i, y, r in ((0, angle, self._r[0]), (2, p1, self._r[1]), (3, p2, self._r[2])):
+            col = P[:, i].copy()
+            gain = col / (col[i] + r)
+            z += gain * (y - z[i])
+            P -= np.outer(gain, col)
+        self.P = P
         return z

@@ -30,10 +30,18 @@ from hea_opt.control.backends import OsqpBackend, QpBackend, QpSolution, QrqpBac
 from hea_opt.control.base import ControlOutput
 from hea_opt.control.estimator import EstimatorConfig, OffsetEstimator
 from hea_opt.control.fallback import feedforward_command, limit, shifted_plan_command
-from hea_opt.control.prediction import NU, NX, U_SCALE, ModelConfig, PredictionModel, default_blocks
+from hea_opt.control.prediction import (
+    NU,
+    NX,
+    U_SCALE,
+    ModelConfig,
+    PredictionModel,
+    default_blocks,
+    k_star_float,
+)
 from hea_opt.control.qp import CondensedQp, QpData, QpWeights
 from hea_opt.errors import InvalidInputError, SolverError
-from hea_opt.model.equilibrium import forward, inverse_pressures
+from hea_opt.model.equilibrium import inverse_pressures
 from hea_opt.model.params import JointParams
 from hea_opt.status import Status
 from hea_opt.trajectory import Trajectory
@@ -144,6 +152,7 @@ class MpcBase:
         self._setup_done = False
         self.diagnostics = MpcDiagnostics()
         self.reset()
+        self._warm_up()
 
     # ------------------------------------------------------------------
     def reset(self) -> None:
@@ -195,7 +204,10 @@ class MpcBase:
         """States and inputs along the reference (the LTV-MPC's linearisation point)."""
         ix = self._ix
         th = ref.angle[ix]
-        om = np.gradient(th, self.dt)
+        om = np.empty_like(th)
+        om[1:-1] = (th[2:] - th[:-2]) * (0.5 / self.dt)
+        om[0] = (th[1] - th[0]) / self.dt
+        om[-1] = (th[-1] - th[-2]) / self.dt
         X = np.vstack([th, om, p_eq[:, ix]])
         return X, u_ff[:, : self.n]
 
@@ -229,10 +241,28 @@ class MpcBase:
         # 1 kPa is not a rounding error but a broken answer. The command is then
         # clipped exactly onto the limits (fallback.limit).
         tol = 1e3
-        if np.any(v < w.p_min - tol) or np.any(v > w.p_max + tol):
+        if v.min() < w.p_min - tol or v.max() > w.p_max + tol:
             return False
-        steps = np.diff(np.vstack([uprev, v]), axis=0)
-        return not bool(np.any(np.abs(steps) > self._slew_step + tol))
+        steps = np.abs(v[0] - uprev).max()
+        if v.shape[0] > 1:
+            steps = max(steps, np.abs(v[1:] - v[:-1]).max())
+        return bool(steps <= self._slew_step + tol)
+
+    def _warm_up(self) -> None:
+        """Set the backend up on a rest problem (so the first real step is not the slow one)."""
+        w = self.weights
+        th = np.zeros(self.n + 1)
+        k_mid = 0.5 * (self.params.k_floor + self.params.k_zero_pressure)
+        e1, e2 = inverse_pressures(self.params, th, k_mid)
+        p_eq = np.clip(np.vstack([e1, e2]), w.p_min, w.p_max)
+        X = np.vstack([th, th, p_eq])
+        U = p_eq[:, : self.n]
+        yref = np.vstack([th[1:], np.full(self.n, k_mid)])
+        ubuf = np.repeat(p_eq[:, :1], max(self.D, 1), axis=1)
+        data = self.qp.build(X[:, 0], np.zeros(3), ubuf, X, U, yref, U, p_eq[:, 0], w)
+        P, A = self.qp.matrices(data)
+        self.backend.setup(P, data.q, A, data.l, data.u)
+        self._setup_done = True
 
     def _optimise(
         self, xm: Array, d: Array, ubuf: Array, ref: Trajectory, p_eq: Array, u_ff: Array,
@@ -323,7 +353,7 @@ class MpcBase:
             fallback = True
         diag.last_status = status
         self._sent.append(cmd)
-        _, k_est = forward(self.params, xm[2], xm[3])
+        k_est = k_star_float(self.params, float(xm[2]), float(xm[3]))
         return ControlOutput(
             p1=float(cmd[0]),
             p2=float(cmd[1]),

@@ -21,6 +21,7 @@ inputs and two slacks), as one CasADi Function.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -91,6 +92,14 @@ def k_star_sym(p: JointParams, p1: ca.SX, p2: ca.SX) -> ca.SX:
     return p.r**2 * (p.k1 * (1 - p.c1 * p1 / s1) + p.k2 * (1 - p.c2 * p2 / s2))
 
 
+def k_star_float(p: JointParams, p1: float, p2: float) -> float:
+    """K*(P) [N m/rad] on plain floats (the same formula as :func:`k_star_sym`)."""
+    th = (p.k1 * p.c1 * p1 - p.k2 * p.c2 * p2) / ((p.k1 + p.k2) * p.r)
+    s1 = p.x01 + p.r * th
+    s2 = p.x02 - p.r * th
+    return p.r**2 * (p.k1 * (1 - p.c1 * p1 / s1) + p.k2 * (1 - p.c2 * p2 / s2))
+
+
 class PredictionModel:
     """The discretised model and its derivatives, as CasADi Functions.
 
@@ -120,7 +129,9 @@ class PredictionModel:
         self.F_jac = ca.Function(
             "F_jac",
             [x, u, d],
-            [xk, ca.jacobian(xk, x), ca.jacobian(xk, u), ca.jacobian(xk, d)],
+            # dense outputs: zero-copy buffers (Function.buffer) expect every entry
+            [ca.densify(xk), ca.densify(ca.jacobian(xk, x)), ca.densify(ca.jacobian(xk, u)),
+             ca.densify(ca.jacobian(xk, d))],
             ["x", "u", "d"],
             ["xf", "A", "B", "Bd"],
         )
@@ -182,6 +193,27 @@ class PredictionModel:
     def stiffness(self, x: Array) -> float:
         """K*(p) [N m/rad] of the state's pressures."""
         return float(self.k_star(x))
+
+
+def bind_buffers(fun: ca.Function, ins: list[Array], outs: list[Array]) -> Any:
+    """Zero-copy evaluation of ``fun`` on numpy arrays; returns the evaluation callable.
+
+    Arrays must be float64 and column-major (the outputs dense): CasADi reads and
+    writes their memory directly. Keep the arrays alive as long as the callable.
+    """
+    buf, evaluate = fun.buffer()
+    for i, a in enumerate(ins):
+        flat = a.reshape(-1, order="F")
+        buf.set_arg(i, memoryview(flat))  # type: ignore[call-arg, arg-type]
+    for i, a in enumerate(outs):
+        flat = a.reshape(-1, order="F")
+        buf.set_res(i, memoryview(flat))  # type: ignore[call-arg, arg-type]
+    # keep the buffer object alive with the callable
+    def run() -> None:
+        evaluate()
+
+    run.buffer = buf  # type: ignore[attr-defined]
+    return run
 
 
 def default_blocks(n: int) -> tuple[int, ...]:

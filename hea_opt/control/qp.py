@@ -37,7 +37,7 @@ import numpy as np
 import scipy.sparse as sp
 from numpy.typing import NDArray
 
-from hea_opt.control.prediction import ND, NU, NX, U_SCALE, PredictionModel
+from hea_opt.control.prediction import ND, NU, NX, U_SCALE, PredictionModel, bind_buffers
 from hea_opt.errors import InvalidInputError
 
 Array = NDArray[np.float64]
@@ -133,11 +133,11 @@ def compile_function(fun: ca.Function, enabled: bool = True) -> ca.Function:
 
 
 def sensitivity_function(model: PredictionModel, n: int, blocks: tuple[int, ...]) -> ca.Function:
-    """(x_meas, d, ubuf, Xlin, Ulin) -> (x0, S, s0, Kl, gK).
+    """(x_meas, d, ubuf, Xlin, Ulin) -> (x0, S, s0, G, y0).
 
     x0: the state after the dead time; S (NX*N x NU*nb), s0 (NX*N): the linearised
-    prediction ``X[:, 1:] - Xlin[:, 1:] = S v + s0`` (stacked by step); Kl (N) and gK
-    (2 x N): K*(p) and its pressure gradient at Xlin[:, 1:].
+    prediction ``X[:, 1:] - Xlin[:, 1:] = S v + s0`` (stacked by step); G (2N x NU*nb),
+    y0 (2N): the outputs (angles of steps 1..N, then stiffnesses K*(p)) as ``G v + y0``.
     """
     nb = len(blocks)
     nv = NU * nb
@@ -155,8 +155,7 @@ def sensitivity_function(model: PredictionModel, n: int, blocks: tuple[int, ...]
     s0 = x0 - Xlin[:, 0]
     S_rows = []
     s_rows = []
-    Kl = []
-    gK = []
+    G_th, G_k, y_th, y_k = [], [], [], []
     for k in range(n):
         xf, A, B, _ = model.F_jac(Xlin[:, k], Ulin[:, k], d)
         j = int(block_of[k])
@@ -166,15 +165,20 @@ def sensitivity_function(model: PredictionModel, n: int, blocks: tuple[int, ...]
         s0 = ca.mtimes(A, s0) - ca.mtimes(B, Ulin[:, k]) + (xf - Xlin[:, k + 1])
         S_rows.append(S)
         s_rows.append(s0)
-        Kl.append(model.k_star(Xlin[:, k + 1]))
-        gK.append(model.k_star_grad(Xlin[:, k + 1])[2:4])
+        xl = Xlin[:, k + 1]
+        g = model.k_star_grad(xl)[2:4]
+        G_th.append(S[0, :])
+        y_th.append(xl[0] + s0[0])
+        G_k.append(ca.mtimes(g.T, S[2:4, :]))
+        y_k.append(model.k_star(xl) + ca.dot(g, s0[2:4]))
     return ca.Function(
         f"hea_mpc_sens_{n}_" + "_".join(str(b) for b in blocks),
         [xm, d, ubuf, Xlin, Ulin],
-        [x0, ca.densify(ca.vertcat(*S_rows)), ca.vertcat(*s_rows), ca.vertcat(*Kl),
-         ca.horzcat(*gK)],
+        # every output dense: the zero-copy buffers expect all entries
+        [ca.densify(x0), ca.densify(ca.vertcat(*S_rows)), ca.densify(ca.vertcat(*s_rows)),
+         ca.densify(ca.vertcat(*G_th, *G_k)), ca.densify(ca.vertcat(*y_th, *y_k))],
         ["x_meas", "d", "ubuf", "Xlin", "Ulin"],
-        ["x0", "S", "s0", "Kl", "gK"],
+        ["x0", "S", "s0", "G", "y0"],
     )
 
 
@@ -285,6 +289,11 @@ class CondensedQp:
         self._P_flat = self.P_pattern.indices * nz + pcols
         self._l = np.empty(m)
         self._u = np.empty(m)
+        self._wcache: tuple[QpWeights, dict[str, Array]] | None = None
+        self._H = np.zeros((nz, nz))
+        self._q = np.zeros(nz)
+        self._con_th = self.con_steps
+        self._con_k = self.con_steps + n
         self._DtD = self.Dm.T @ self.Dm
         self._EtE = self.E.T @ self.E
         self._Dt0 = self.Dm.T[:, :NU].copy()
@@ -297,13 +306,9 @@ class CondensedQp:
         ]
         self._out = [
             np.zeros(NX), np.zeros((NX * n, nv), order="F"), np.zeros(NX * n),
-            np.zeros(n), np.zeros((2, n), order="F"),
+            np.zeros((2 * n, nv), order="F"), np.zeros(2 * n),
         ]
-        self._buf, self._eval = self.sens.buffer()
-        for i, a in enumerate(self._in):
-            self._buf.set_arg(i, memoryview(a.reshape(-1, order="F")))
-        for i, a in enumerate(self._out):
-            self._buf.set_res(i, memoryview(a.reshape(-1, order="F")))
+        self._eval = bind_buffers(self.sens, self._in, self._out)
 
     def evaluate(
         self, x_meas: Array, d: Array, ubuf: Array, Xlin: Array, Ulin: Array
@@ -317,8 +322,44 @@ class CondensedQp:
         ins[3][:] = Xlin
         ins[4][:] = Ulin
         self._eval()
-        x0, S, s0, Kl, gK = self._out
-        return x0, S, s0, Kl, gK
+        x0, S, s0, G, y0 = self._out
+        return x0, S, s0, G, y0
+
+    def _constants(self, w: QpWeights) -> dict[str, Array]:
+        """Parts of the QP that depend only on the weights (cached per weights object)."""
+        if self._wcache is not None and self._wcache[0] is w:
+            return self._wcache[1]
+        n, nv = self.n, self.nv
+        scale = 2.0 / n
+        sw = np.sqrt(scale * np.concatenate([np.full(n, w.w_angle), np.full(n, w.w_stiffness)]))
+        H0 = np.zeros((self.nz, self.nz))
+        H0[:nv, :nv] = scale * (w.w_rate * self._DtD + w.w_ff * self._EtE)
+        H0[nv, nv] = H0[nv + 1, nv + 1] = scale * w.soft_quadratic
+        self._H[:] = H0  # the slack block never changes
+        lo, hi = self._l, self._u
+        lo[:nv] = w.p_min / U_SCALE
+        hi[:nv] = w.p_max / U_SCALE
+        sl = w.slew * self.model.dt / U_SCALE
+        lo[nv : 2 * nv] = -sl
+        hi[nv : 2 * nv] = sl
+        lo[2 * nv : 2 * nv + 2] = 0.0
+        hi[2 * nv : 2 * nv + 2] = BIG
+        hi[self.rows_th_lo] = BIG
+        lo[self.rows_th_hi] = -BIG
+        hi[self.rows_k] = BIG
+        consts = {
+            "scale": np.array(scale),
+            "sw": sw,
+            "sw2": sw * sw,
+            "H0": H0,
+            "qs": np.full(2, w.soft_penalty * scale),
+            "rate_u": -scale * w.w_rate * self._Dt0 / U_SCALE,
+            "ff_u": -scale * w.w_ff * self._Et / U_SCALE,
+            "slew_lo": np.full(NU, -sl),
+            "slew_hi": np.full(NU, sl),
+        }
+        self._wcache = (w, consts)
+        return consts
 
     def build(
         self,
@@ -334,62 +375,33 @@ class CondensedQp:
     ) -> QpData:
         """All QP values for one step. Arrays: Xlin (NX, N+1), Ulin (NU, N), yref (2, N)
         (angle [rad], stiffness [N m/rad] at steps 1..N), uff (NU, N) [Pa], uprev (NU) [Pa]."""
-        n, nv, nz = self.n, self.nv, self.nz
-        x0, S, s0, Kl, gK = self.evaluate(x_meas, d, ubuf, Xlin, Ulin)
-        # outputs: angle and K*(p) as affine maps of v
-        G_th = S[0::NX]
-        e_th = Xlin[0, 1:] + s0[0::NX] - yref[0]
-        G_k = gK[0][:, None] * S[2::NX] + gK[1][:, None] * S[3::NX]
-        k_lin = Kl + gK[0] * s0[2::NX] + gK[1] * s0[3::NX]
-        e_k = k_lin - yref[1]
-        inv_n = 1.0 / n
-        uff_flat = uff.T.ravel() / U_SCALE
-        H = np.zeros((nz, nz))
-        H[:nv, :nv] = (
-            w.w_angle * (G_th.T @ G_th)
-            + w.w_stiffness * (G_k.T @ G_k)
-            + w.w_rate * self._DtD
-            + w.w_ff * self._EtE
-        )
-        H[nv, nv] = H[nv + 1, nv + 1] = w.soft_quadratic
-        H *= 2.0 * inv_n
-        q = np.empty(nz)
-        q[:nv] = (
-            2.0
-            * inv_n
-            * (
-                w.w_angle * (G_th.T @ e_th)
-                + w.w_stiffness * (G_k.T @ e_k)
-                - w.w_rate * (self._Dt0 @ (uprev / U_SCALE))
-                - w.w_ff * (self._Et @ uff_flat)
-            )
-        )
-        q[nv:] = w.soft_penalty * inv_n
+        nv = self.nv
+        c = self._constants(w)
+        x0, S, s0, G, y0 = self.evaluate(x_meas, d, ubuf, Xlin, Ulin)
+        Gw = G * c["sw"][:, None]
+        H = Gw.T @ Gw
+        H += c["H0"][:nv, :nv]
+        Hf = self._H
+        Hf[:nv, :nv] = H
+        q = self._q
+        q[:nv] = G.T @ ((y0 - yref.ravel()) * c["sw2"]) + c["rate_u"] @ uprev
+        q[:nv] += c["ff_u"] @ uff.T.ravel()
+        q[nv:] = c["qs"]
         A = self._A_const
-        c = self.con_steps
-        A[self.rows_th_lo, :nv] = G_th[c]
-        A[self.rows_th_hi, :nv] = G_th[c]
-        A[self.rows_k, :nv] = G_k[c]
+        ci, ck = self._con_th, self._con_k
+        A[self.rows_th_lo, :nv] = G[ci]
+        A[self.rows_th_hi, :nv] = G[ci]
+        A[self.rows_k, :nv] = G[ck]
         lo, hi = self._l, self._u
-        lo[:nv] = w.p_min / U_SCALE
-        hi[:nv] = w.p_max / U_SCALE
-        sl = w.slew * self.model.dt / U_SCALE
-        lo[nv : 2 * nv] = -sl
-        hi[nv : 2 * nv] = sl
-        lo[nv : nv + NU] += uprev / U_SCALE
-        hi[nv : nv + NU] += uprev / U_SCALE
-        lo[2 * nv : 2 * nv + 2] = 0.0
-        hi[2 * nv : 2 * nv + 2] = BIG
-        th0 = Xlin[0, 1:][c] + s0[0::NX][c]
-        lo[self.rows_th_lo] = w.angle_min - th0
-        hi[self.rows_th_lo] = BIG
-        lo[self.rows_th_hi] = -BIG
-        hi[self.rows_th_hi] = w.angle_max - th0
-        lo[self.rows_k] = w.k_floor - k_lin[c]
-        hi[self.rows_k] = BIG
+        ub = uprev / U_SCALE
+        lo[nv : nv + NU] = c["slew_lo"] + ub
+        hi[nv : nv + NU] = c["slew_hi"] + ub
+        lo[self.rows_th_lo] = w.angle_min - y0[ci]
+        hi[self.rows_th_hi] = w.angle_max - y0[ci]
+        lo[self.rows_k] = w.k_floor - y0[ck]
         return QpData(
-            Px=H.ravel()[self._P_flat],
-            q=q,
+            Px=Hf.ravel()[self._P_flat],
+            q=q.copy(),
             Ax=A.ravel()[self._A_flat],
             l=lo.copy(),
             u=hi.copy(),

@@ -4,8 +4,9 @@
 10 ms (500 intervals), cold (the NLP is built and solved; nothing cached), the worst of
 the repetitions. ``plan_500_warm_s``: the same with the compiled NLP cached (median).
 ``plan_energy_saving_pct``: 100 (1 - PTI_energy / PTI_track) on the same waypoints and
-tolerances, PTI = integral of p1 + p2 of the commands. ``plan_open_loop_rms_deg``: the
-track plan's commands fed open-loop to the default plant, RMS angle error against the plan.
+tolerances, PTI = integral of p1 + p2 of the commands (each held for dt).
+``plan_open_loop_rms_deg``: the track plan's commands fed open-loop to the default plant
+(each held for dt), RMS angle error against the plan.
 """
 
 from __future__ import annotations
@@ -30,8 +31,7 @@ TASK = Waypoints.from_degrees(
 
 
 def _pti(p1: np.ndarray, p2: np.ndarray, t: np.ndarray) -> float:
-    s = p1 + p2
-    return float(np.sum(0.5 * (s[1:] + s[:-1]) * np.diff(t)))
+    return float(np.sum((p1[:-1] + p2[:-1]) * np.diff(t)))
 
 
 def _open_loop_rms_deg(traj) -> float:  # type: ignore[no-untyped-def]
@@ -39,9 +39,10 @@ def _open_loop_rms_deg(traj) -> float:  # type: ignore[no-untyped-def]
     plant.reset(theta=None, p1=float(traj.p1[0]), p2=float(traj.p2[0]))
     n = int(round(traj.duration / plant.dt))
     err = np.empty(n)
+    dt_plan = float(traj.t[1] - traj.t[0])
     for i in range(n):
-        ti = traj.t[0] + i * plant.dt
-        plant.step(float(np.interp(ti, traj.t, traj.p1)), float(np.interp(ti, traj.t, traj.p2)))
+        j = min(int(math.floor(i * plant.dt / dt_plan + 1e-9)), traj.t.size - 1)
+        plant.step(float(traj.p1[j]), float(traj.p2[j]))  # each command held for dt
         err[i] = plant.theta - np.interp(plant.t + traj.t[0], traj.t, traj.angle)
     return math.degrees(float(np.sqrt(np.mean(err**2))))
 

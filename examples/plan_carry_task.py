@@ -36,16 +36,18 @@ def main(out: Path) -> None:
             f"{objective:>6}: arrival {r.arrival:.2f} s, peak {r.peak_pressure / 1e3:.0f} kPa, "
             f"{r.pressure_time_integral / 1e3:.0f} kPa s, {r.solve_time:.2f} s"
         )
-    # open-loop replay of the track plan through the plant (default regulators)
+    # open-loop replay of the track plan through the plant (default regulators), each
+    # command held for the plan's dt as a feedforward controller at 100 Hz does
     tr = plan(params, wp, PlanConfig(objective="track")).trajectory
     if tr.p1 is None or tr.p2 is None:
         raise RuntimeError("plan without pressures")
     plant = Plant(params, PlantConfig(), seed=0)
     plant.reset(theta=None, p1=float(tr.p1[0]), p2=float(tr.p2[0]))
     err = []
+    dt_plan = float(tr.t[1] - tr.t[0])
     for i in range(int(round(tr.duration / plant.dt))):
-        t = tr.t[0] + i * plant.dt
-        plant.step(float(np.interp(t, tr.t, tr.p1)), float(np.interp(t, tr.t, tr.p2)))
+        j = min(int(i * plant.dt / dt_plan + 1e-9), tr.t.size - 1)
+        plant.step(float(tr.p1[j]), float(tr.p2[j]))  # each command held for dt
         err.append(plant.theta - float(np.interp(plant.t + tr.t[0], tr.t, tr.angle)))
     rms = math.degrees(float(np.sqrt(np.mean(np.square(err)))))
     summary["open_loop_rms_deg"] = rms  # type: ignore[assignment]

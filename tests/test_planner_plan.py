@@ -34,12 +34,17 @@ def plans() -> dict[str, PlanResult]:
     return {obj: plan(PARAMS, TASK, PlanConfig(objective=obj)) for obj in ("track", "energy")}
 
 
-def replay(traj: Trajectory, config: PlantConfig | None = None, torque: float = 0.0):
-    """Feed the commands open-loop to the plant (linear interpolation at its 1 ms step).
+def replay(
+    traj: Trajectory, config: PlantConfig | None = None, torque: float = 0.0, hold: str = "zoh"
+):
+    """Feed the commands open-loop to the plant at its 1 ms step.
 
-    Returns (t, theta, K*) sampled at every plant step, the plant's own true state.
+    ``hold="zoh"`` holds each command for the plan's dt (a controller replaying the plan
+    at its dt); ``"linear"`` interpolates between samples. Returns (t, theta, K*) at
+    every plant step, the plant's own true state.
     """
     assert traj.p1 is not None and traj.p2 is not None
+    dt_plan = float(traj.t[1] - traj.t[0])
     plant = Plant(
         PARAMS,
         config or PlantConfig(),
@@ -54,7 +59,11 @@ def replay(traj: Trajectory, config: PlantConfig | None = None, torque: float = 
     t[0], th[0], k[0] = 0.0, plant.theta, plant.stiffness
     for i in range(n):
         ti = traj.t[0] + i * plant.dt
-        plant.step(float(np.interp(ti, traj.t, traj.p1)), float(np.interp(ti, traj.t, traj.p2)))
+        if hold == "zoh":
+            j = min(int(math.floor(i * plant.dt / dt_plan + 1e-9)), traj.t.size - 1)
+            plant.step(float(traj.p1[j]), float(traj.p2[j]))
+        else:
+            plant.step(float(np.interp(ti, traj.t, traj.p1)), float(np.interp(ti, traj.t, traj.p2)))
         t[i + 1], th[i + 1], k[i + 1] = plant.t, plant.theta, plant.stiffness
     return t + traj.t[0], th, k
 
@@ -119,6 +128,15 @@ def test_open_loop_replay_reproduces_planned_angle(
     assert rms <= TOL["plan_open_loop_rms_deg"]
 
 
+def test_linear_hold_plan_replays_with_interpolation() -> None:
+    r = plan(PARAMS, TASK, PlanConfig(hold="linear"))
+    tr = r.trajectory
+    t, th, _ = replay(tr, hold="linear")
+    planned = np.interp(t, tr.t, tr.angle)
+    rms = math.degrees(float(np.sqrt(np.mean((th - planned) ** 2))))
+    assert rms <= TOL["plan_open_loop_rms_deg"]
+
+
 def test_planned_stiffness_is_the_forward_map_of_the_regulator_pressures(
     plans: dict[str, PlanResult],
 ) -> None:
@@ -129,10 +147,9 @@ def test_planned_stiffness_is_the_forward_map_of_the_regulator_pressures(
 
 def test_energy_saves_pressure_time_integral(plans: dict[str, PlanResult]) -> None:
     def pti(tr: Trajectory) -> float:
+        """Integral of p1 + p2 with each command held for its interval (the plan's hold)."""
         assert tr.p1 is not None and tr.p2 is not None
-        return float(
-            np.sum(0.5 * (tr.p1[1:] + tr.p1[:-1] + tr.p2[1:] + tr.p2[:-1]) * np.diff(tr.t))
-        )
+        return float(np.sum((tr.p1[:-1] + tr.p2[:-1]) * np.diff(tr.t)))
 
     e, t = pti(plans["energy"].trajectory), pti(plans["track"].trajectory)
     assert e < 0.95 * t

@@ -72,6 +72,13 @@ def register(sub: argparse._SubParsersAction) -> None:
         metavar="LO:HI",
         help="allowed angles [deg] (default -90:90)",
     )
+    p.add_argument(
+        "--hold",
+        default="zoh",
+        choices=("zoh", "linear"),
+        help="how the commands will be replayed between samples: held for dt "
+        "(zoh, default: a controller at the plan's dt) or interpolated",
+    )
     add_params_option(p)
     p.add_argument("--plot", default=None, metavar="FILE.png", help="write the plan's figure")
     p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
@@ -113,6 +120,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
         angle_tol_deg=number("angle-tol", args.angle_tol),
         stiffness_tol=number("k-tol", args.k_tol),
         plant=_plant_config(args.params),
+        hold=args.hold,
     )
     wp = read_waypoints(args.waypoints)
     try:

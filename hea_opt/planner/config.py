@@ -11,6 +11,7 @@ from hea_opt.sim.config import PlantConfig
 from hea_opt.validation import finite_scalar, positive_scalar
 
 OBJECTIVES = ("track", "energy", "time")
+HOLDS = ("zoh", "linear")
 
 
 @dataclass(frozen=True)
@@ -40,6 +41,11 @@ class PlanConfig:
     terminal_rest
         End at rest with the regulators settled (holding the last command keeps
         the joint there).
+    hold
+        How the commands are meant to be replayed between samples: ``"zoh"`` (default:
+        each held for dt, as a controller running at the plan's dt does) or
+        ``"linear"`` (linear interpolation, e.g. a 1 kHz loop sampling the trajectory).
+        The OCP plans for that hold.
     """
 
     dt: float = 0.01
@@ -51,6 +57,7 @@ class PlanConfig:
     stiffness_tol: float = 0.02
     plant: PlantConfig | None = None
     terminal_rest: bool = True
+    hold: str = "zoh"
 
     def __post_init__(self) -> None:
         dt = positive_scalar("dt", self.dt)
@@ -60,6 +67,14 @@ class PlanConfig:
         if self.objective not in OBJECTIVES:
             raise InvalidInputError(
                 "objective", f"expected one of {', '.join(OBJECTIVES)}, got {self.objective!r}"
+            )
+        if self.hold not in HOLDS:
+            raise InvalidInputError(
+                "hold", f"expected one of {', '.join(HOLDS)}, got {self.hold!r}"
+            )
+        if not isinstance(self.terminal_rest, bool):
+            raise InvalidInputError(
+                "terminal_rest", f"expected true/false, got {self.terminal_rest!r}"
             )
         if self.slew_kpa_per_s is not None:
             object.__setattr__(self, "slew_kpa_per_s", positive_scalar("slew", self.slew_kpa_per_s))
@@ -90,6 +105,14 @@ class PlanConfig:
 
     def slew(self) -> float:
         """The slew limit in force [Pa/s]."""
+        if self.hold not in HOLDS:
+            raise InvalidInputError(
+                "hold", f"expected one of {', '.join(HOLDS)}, got {self.hold!r}"
+            )
+        if not isinstance(self.terminal_rest, bool):
+            raise InvalidInputError(
+                "terminal_rest", f"expected true/false, got {self.terminal_rest!r}"
+            )
         if self.slew_kpa_per_s is not None:
             return self.slew_kpa_per_s * 1e3
         reg = self.plant_config.regulator

@@ -274,9 +274,25 @@ def _waypoints_met(s: _Setup, X: Array, nodes: np.ndarray, hold_from: int | None
     return ok
 
 
-def _commands(v: Array, t_rel: Array, dead_time: float) -> Array:
-    """Commands u(t) = v(t + dead time), holding v's last value past the end."""
+def _commands(v: Array, t_rel: Array, dead_time: float, hold: str) -> Array:
+    """Commands u(t) = v(t + dead time), holding v's last value past the end.
+
+    With a zero-order hold the shift is rounded to whole intervals (exact when the
+    dead time is a multiple of dt, as the defaults are: 30 ms at 10 ms).
+    """
+    if hold == "zoh":
+        dt = float(t_rel[1] - t_rel[0])
+        m = int(round(dead_time / dt))
+        idx = np.minimum(np.arange(v.size) + m, v.size - 1)
+        return v[idx]
     return np.interp(t_rel + dead_time, t_rel, v)
+
+
+def _integral(u: Array, dt: float, hold: str) -> float:
+    """Integral of a sampled command [Pa s] under its hold (rectangles or trapezoids)."""
+    if hold == "zoh":
+        return float(np.sum(u[:-1]) * dt)
+    return float(np.trapezoid(u, dx=dt))
 
 
 def check_plan(traj: Trajectory, params: JointParams, slew: float) -> list[str]:
@@ -360,8 +376,10 @@ def plan(
     pcfg = cfg.plant_config
     plant_dt = pcfg.dt
     dead_time = round(pcfg.regulator.dead_time / plant_dt) * plant_dt
-    n_hold = min(int(math.ceil(dead_time / dt - 1e-9)), n - 1)
-    ocp = get_ocp(params, _ocp_model(pcfg), n, dt)
+    # the regulators see the reset pressures until the dead time has passed: the lag's
+    # input is held there, so that the first command (= the reset pressures) is v_0 too
+    n_hold = max(0, min(int(math.ceil(dead_time / dt - 1e-9)), n - 1))
+    ocp = get_ocp(params, _ocp_model(pcfg), n, dt, cfg.hold)
     s = _Setup(params, cfg, ocp, wp, n, n_hold, dead_time, cfg.slew())
 
     result = _solve(s, nodes, None, None)
@@ -374,8 +392,8 @@ def plan(
 
     X, V = result.X, result.V
     t_rel = np.arange(n + 1, dtype=np.float64) * dt
-    u1 = np.clip(_commands(V[0], t_rel, dead_time), params.p_min, params.p_max)
-    u2 = np.clip(_commands(V[1], t_rel, dead_time), params.p_min, params.p_max)
+    u1 = np.clip(_commands(V[0], t_rel, dead_time, cfg.hold), params.p_min, params.p_max)
+    u2 = np.clip(_commands(V[1], t_rel, dead_time, cfg.hold), params.p_min, params.p_max)
     kk = np.arange(n + 1, dtype=float)
     tau_nodes = np.interp(kk, result.nodes, wp.torque_or_zero)
     _, k_plan = forward(params, X[2], X[3], 0.0)
@@ -418,7 +436,7 @@ def plan(
         slew_limit=s.slew,
         peak_slew=float(np.max(slope)) if slope.size else 0.0,
         peak_pressure=float(max(np.max(u1), np.max(u2))),
-        pressure_time_integral=float(np.trapezoid(u1 + u2, dx=dt)),
+        pressure_time_integral=_integral(u1 + u2, dt, cfg.hold),
         dead_time=dead_time,
         solve_time=time.perf_counter() - t_start,
         iterations=iterations,

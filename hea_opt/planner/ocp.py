@@ -2,9 +2,10 @@
 
 States per node k (scaled): theta [rad], omega [rad/s] / 10, and the two regulator
 output pressures p1, p2 [Pa] / 1e5. Controls: the pressures the regulators' lag sees,
-v1, v2 (same scale), piecewise linear between nodes (a first-order hold, so linear
-interpolation of the written trajectory is exactly what was planned). The commands
-written to the CSV are v shifted earlier by the regulator dead time.
+v1, v2 (same scale), either held over each interval (``hold="zoh"``, the default: what
+a controller replaying the plan at its dt sends) or linear between nodes
+(``hold="linear"``: what linear interpolation of the written trajectory sends). The
+commands written to the CSV are v shifted earlier by the regulator dead time.
 
 Dynamics (the simulator's model, :mod:`hea_opt.sim`):
 
@@ -99,7 +100,9 @@ def _rhs(params: JointParams, m: OcpModel, x: ca.SX, v: ca.SX, tau: ca.SX) -> ca
 _SC = np.array([1.0, W_SCALE, P_SCALE, P_SCALE])
 
 
-def interval_function(params: JointParams, m: OcpModel, dt: float, n_sub: int) -> ca.Function:
+def interval_function(
+    params: JointParams, m: OcpModel, dt: float, n_sub: int, hold: str = "zoh"
+) -> ca.Function:
     """(x_k, v_k, v_k+1, tau_k, tau_k+1) scaled -> x_k+1 scaled, RK4 with ``n_sub`` substeps."""
     xs = ca.SX.sym("x", NX)
     v0 = ca.SX.sym("v0", NU)
@@ -115,6 +118,8 @@ def interval_function(params: JointParams, m: OcpModel, dt: float, n_sub: int) -
         c = (j + 1) / n_sub
 
         def vin(s: float) -> ca.SX:
+            if hold == "zoh":
+                return v0 * P_SCALE
             return (v0 + s * (v1 - v0)) * P_SCALE
 
         def tin(s: float) -> ca.SX:
@@ -151,13 +156,14 @@ class Ocp:
     n: int
     dt: float
     n_sub: int
+    hold: str = "zoh"
     solver: Any = field(init=False, repr=False)
     stiffness_fn: Any = field(init=False, repr=False)
     sizes: dict[str, int] = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         n = self.n
-        F = interval_function(self.params, self.model, self.dt, self.n_sub).map(n)
+        F = interval_function(self.params, self.model, self.dt, self.n_sub, self.hold).map(n)
         X = ca.MX.sym("X", NX, n + 1)
         V = ca.MX.sym("V", NU, n + 1)
         S = ca.MX.sym("S", 2, n + 1)
@@ -258,14 +264,14 @@ class Ocp:
 _CACHE: dict[tuple[Any, ...], Ocp] = {}
 
 
-def get_ocp(params: JointParams, model: OcpModel, n: int, dt: float) -> Ocp:
+def get_ocp(params: JointParams, model: OcpModel, n: int, dt: float, hold: str = "zoh") -> Ocp:
     """A compiled :class:`Ocp` (cached by parameters, model, N and dt)."""
     key_params = params.with_(p_min_kpa=0.0, p_max_kpa=300.0, k_floor=0.0)
     n_sub = substeps_for(params, model, dt)
-    key = (key_params, model, int(n), float(dt), n_sub)
+    key = (key_params, model, int(n), float(dt), n_sub, hold)
     ocp = _CACHE.get(key)
     if ocp is None:
-        ocp = Ocp(key_params, model, int(n), float(dt), n_sub)
+        ocp = Ocp(key_params, model, int(n), float(dt), n_sub, hold)
         if len(_CACHE) > 8:
             _CACHE.clear()
         _CACHE[key] = ocp

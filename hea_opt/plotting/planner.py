@@ -77,8 +77,9 @@ def plot_plan_timeseries(result: PlanResult, fig: Any = None) -> Figure:
     axes[1].plot(wp.t, wp.stiffness, "o", color="k", ms=4, label="waypoints")
     axes[1].set_ylabel("stiffness [Nm/rad]")
     if tr.p1 is not None and tr.p2 is not None:
-        axes[2].plot(tr.t, tr.p1 / 1e3, color="tab:blue", label="p1 command")
-        axes[2].plot(tr.t, tr.p2 / 1e3, color="tab:green", label="p2 command")
+        ds = "steps-post" if result.config.hold == "zoh" else "default"
+        axes[2].plot(tr.t, tr.p1 / 1e3, color="tab:blue", label="p1 command", drawstyle=ds)
+        axes[2].plot(tr.t, tr.p2 / 1e3, color="tab:green", label="p2 command", drawstyle=ds)
     axes[2].plot(tr.t, result.regulator_p1 / 1e3, ":", color="tab:blue", label="p1 regulator")
     axes[2].plot(tr.t, result.regulator_p2 / 1e3, ":", color="tab:green", label="p2 regulator")
     axes[2].set_ylabel("pressure [kPa]")

@@ -318,6 +318,8 @@ def test_bad_input_refused_before_any_solve() -> None:
         {"slew_kpa_per_s": float("inf")},
         {"angle_limits_deg": (10.0, -10.0)},
         {"angle_tol_deg": float("nan")},
+        {"hold": "cubic"},
+        {"terminal_rest": 1},
     ):
         with pytest.raises(InvalidInputError):
             PlanConfig(**kw)  # type: ignore[arg-type]

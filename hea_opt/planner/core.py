@@ -449,11 +449,22 @@ def plan(
 def _time_search(s: _Setup, nodes: np.ndarray, best: _Solved) -> tuple[_Solved, int, int]:
     """Smallest arrival node M whose compressed schedule still meets every waypoint.
 
-    Bisection between the dead time and the track plan's arrival (which is met), each
-    trial warm-started from the best plan so far. Infeasible trials are not errors.
+    Bisection (to one interval) between a lower bound and the track plan's arrival
+    (which is met). The lower bound is what the slew limit alone forbids: between
+    consecutive waypoints the static pressures (eqs (5)-(6)) must change by dP at most
+    slew per second, with a 20 % allowance for the tolerance bands. Each trial starts
+    from the best plan so far (warm start); a failed trial counts as not met.
     """
     hi = int(nodes[-1])
     lo = max(s.n_hold + 1, len(nodes) - 1)
+    p = s.params
+    load = static_load(s.config, s.wp.torque_or_zero, s.wp.angle)
+    k_safe = np.maximum(s.wp.stiffness, 1e-3)
+    q1, q2 = inverse_pressures(p, s.wp.angle + load / k_safe, s.wp.stiffness, 0.0)
+    need = np.maximum(np.abs(np.diff(q1)), np.abs(np.diff(q2))) / s.slew  # [s]
+    gaps = np.diff(nodes) * s.config.dt  # [s] in the track schedule
+    scale = float(np.max(need / gaps)) if need.size else 0.0
+    lo = max(lo, int(math.floor(0.8 * scale * hi)) - 1)
     iterations = 0
     trials = 0
     best = _Solved(best.X, best.V, best.w, best.iterations, nodes, hi, best.met)
@@ -465,7 +476,7 @@ def _time_search(s: _Setup, nodes: np.ndarray, best: _Solved) -> tuple[_Solved, 
             continue
         trials += 1
         try:
-            trial = _solve(s, scaled, mid, None)
+            trial = _solve(s, scaled, mid, best.w)
         except PlanningError:
             lo = mid
             continue

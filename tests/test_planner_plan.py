@@ -229,6 +229,20 @@ def test_k_max_corridor_holds_in_the_plant() -> None:
     assert k[inside].max() <= 0.2 + TOL["plan_plant_waypoint_k"]
 
 
+def test_time_objective_keeps_corridors_with_the_schedule() -> None:
+    # compliant from waypoint 1 to the end; the time plan compresses the schedule and
+    # must keep the corridor from (compressed) waypoint 1 through the hold
+    wp = Waypoints.from_degrees([0.0, 0.6, 1.2], [0.0, 20.0, 20.0], [0.3, 0.15, 0.15])
+    r = plan(
+        PARAMS, wp, PlanConfig(objective="time", corridors=(Corridor("k_max", 0.6, 1.2, 0.15),))
+    )
+    assert r.feasible
+    t1 = float(r.waypoints.t[1])
+    assert t1 < 0.6  # compressed
+    tr = r.trajectory
+    assert tr.stiffness[tr.t >= t1 - 1e-9].max() <= 0.15 + 1e-6
+
+
 def test_known_load_is_planned_for() -> None:
     tau = 0.05  # N m, paper's sign: pushes toward negative angles
     wp = Waypoints.from_degrees([0.0, 0.6, 1.2], [0.0, 20.0, 20.0], [0.3, 0.3, 0.3], [tau] * 3)

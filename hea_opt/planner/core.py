@@ -164,9 +164,15 @@ def _numbers(
     t_nodes = s.wp.t[0] + kk * cfg.dt
     k_lo = np.full(n1, p.k_floor)
     k_hi = np.full(n1, np.inf)
+    # corridors are in the waypoints' clock; the "time" search compresses that clock
+    # (waypoint i moves from node i_track to node i_track * nodes[-1] / n), windows too;
+    # a window reaching the last waypoint also covers the hold after the arrival
+    scale = float(nodes[-1]) / n
+    t_start, t_last = float(s.wp.t[0]), float(s.wp.t[-1])
     for c in cfg.corridors:
-        # corridors are in the waypoints' clock; in "time" mode that clock is compressed
-        inside = (t_nodes >= c.t0 - 1e-9) & (t_nodes <= c.t1 + 1e-9)
+        c0 = t_start + (c.t0 - t_start) * scale
+        c1 = math.inf if c.t1 >= t_last - 1e-9 else t_start + (c.t1 - t_start) * scale
+        inside = (t_nodes >= c0 - 1e-9) & (t_nodes <= c1 + 1e-9)
         if c.kind == "k_max":
             k_hi[inside] = np.minimum(k_hi[inside], c.value)
         else:

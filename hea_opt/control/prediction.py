@@ -20,6 +20,7 @@ inputs and two slacks), as one CasADi Function.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -152,26 +153,26 @@ class PredictionModel:
     def _discrete(self, x: ca.SX, u: ca.SX, d: ca.SX) -> ca.SX:
         """One control period, discretised exactly for piecewise-frozen coefficients.
 
-        Pressures: the first-order lag with its time constant frozen at the start of
-        the period (exact for a constant time constant). Mechanics: the damped
-        oscillator ``J th'' = -K (th - th_eq) - b th'`` with K frozen at the period's
-        mean pressure and th_eq = theta*(p) - tau_d / K held at its mean over the
-        period (the exact zero-order-hold solution, trigonometric or hyperbolic).
+        Pressures: the first-order lag, exact for a constant time constant; a
+        pressure-dependent one is evaluated at the period's predicted mean pressure.
+        Mechanics: the damped oscillator ``J th'' = -K (th - th_eq) - b th'`` with K
+        frozen at the period's mean pressure and th_eq = theta*(p) - tau_d / K moving
+        linearly between its values at the period's ends (the exact first-order-hold
+        solution, trigonometric or hyperbolic).
         """
         p, cfg, dt = self.params, self.config, self.dt
         th, om, p1, p2 = x[0], x[1], x[2], x[3]
-        t1 = cfg.lag + cfg.lag_per_pa * ca.fmax(p1, 0)
-        t2 = cfg.lag + cfg.lag_per_pa * ca.fmax(p2, 0)
-        p1n = p1 + (1 - ca.exp(-dt / t1)) * (u[0] + d[1] - p1)
-        p2n = p2 + (1 - ca.exp(-dt / t2)) * (u[1] + d[2] - p2)
-        pm1 = 0.5 * (p1 + p1n)
-        pm2 = 0.5 * (p2 + p2n)
-        K = k_star_sym(p, pm1, pm2)
+        p1n = self._lag_step(p1, u[0] + d[1])
+        p2n = self._lag_step(p2, u[1] + d[2])
+        K = k_star_sym(p, 0.5 * (p1 + p1n), 0.5 * (p2 + p2n))
         # the equilibrium angle under the offset torque; K is kept away from 0 only here
         k_safe = ca.if_else(ca.fabs(K) > 1e-6, K, 1e-6)
-        th_eq = theta_star_sym(p, pm1, pm2) - d[0] / k_safe
+        eq0 = theta_star_sym(p, p1, p2) - d[0] / k_safe
+        eq1 = theta_star_sym(p, p1n, p2n) - d[0] / k_safe
+        beta = (eq1 - eq0) / dt  # the equilibrium moves linearly over the period (FOH)
         sig = cfg.damping / (2 * cfg.inertia)
-        wd2 = K / cfg.inertia - sig**2
+        w2 = K / cfg.inertia
+        wd2 = w2 - sig**2
         a = ca.sqrt(ca.fabs(wd2))
         # c = cos/cosh(a dt), sn = sin(a dt)/a or sinh(a dt)/a (analytic in wd2)
         small = ca.fabs(wd2) < 1e-9
@@ -179,11 +180,22 @@ class PredictionModel:
         trig = ca.if_else(wd2 > 0, ca.sin(a * dt), ca.sinh(a * dt))
         sn = ca.if_else(small, dt, trig / ca.if_else(small, 1, a))
         e = ca.exp(-sig * dt)
-        w2 = K / cfg.inertia
-        e_th = th - th_eq
-        th_n = th_eq + e * ((c + sig * sn) * e_th + sn * om)
-        om_n = e * (-w2 * sn * e_th + (c - sig * sn) * om)
+        # particular solution for a ramp: th_p = eq(t) - (b / K) beta, th_p' = beta
+        lag_off = cfg.damping / k_safe * beta
+        e_th = th - (eq0 - lag_off)
+        e_om = om - beta
+        th_n = eq1 - lag_off + e * ((c + sig * sn) * e_th + sn * e_om)
+        om_n = beta + e * (-w2 * sn * e_th + (c - sig * sn) * e_om)
         return ca.vertcat(th_n, om_n, p1n, p2n)
+
+    def _lag_step(self, p: ca.SX, target: ca.SX) -> ca.SX:
+        cfg, dt = self.config, self.dt
+        if cfg.lag_per_pa == 0:
+            return p + (1 - math.exp(-dt / cfg.lag)) * (target - p)
+        t0 = cfg.lag + cfg.lag_per_pa * ca.fmax(p, 0)
+        pred = p + (1 - ca.exp(-dt / t0)) * (target - p)
+        tm = cfg.lag + cfg.lag_per_pa * ca.fmax(0.5 * (p + pred), 0)
+        return p + (1 - ca.exp(-dt / tm)) * (target - p)
 
     # numpy conveniences -------------------------------------------------------
     def step(self, x: Array, u: Array, d: Array) -> Array:

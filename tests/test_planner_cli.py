@@ -169,3 +169,33 @@ def test_bad_options_exit_2(tmp_path: Path, capsys: pytest.CaptureFixture) -> No
     assert not out.exists()
     err = capsys.readouterr().err.strip().splitlines()
     assert all("Traceback" not in line for line in err)
+
+
+def test_failed_solve_exit_1_writes_nothing(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture
+) -> None:
+    from hea_opt.planner import ocp as ocp_mod
+
+    class FailingSolver:
+        def __call__(self, **kw):  # type: ignore[no-untyped-def]
+            return {"x": np.zeros(kw["lbx"].size)}
+
+        def stats(self) -> dict:
+            return {"success": False, "return_status": "Restoration_Failed", "iter_count": 7}
+
+    real = ocp_mod.get_ocp
+
+    def fake_get_ocp(*a, **kw):  # type: ignore[no-untyped-def]
+        o = real(*a, **kw)
+        monkeypatch.setattr(o, "solver", FailingSolver())
+        return o
+
+    monkeypatch.setattr("hea_opt.planner.core.get_ocp", fake_get_ocp)
+    wp = write(tmp_path / "wp.csv", GOOD)
+    out = tmp_path / "traj.csv"
+    rc = main(["plan", str(wp), "--out", str(out)])
+    ocp_mod._CACHE.clear()
+    assert rc == 1
+    assert not out.exists()
+    err = capsys.readouterr().err
+    assert "Restoration_Failed" in err and len(err.strip().splitlines()) == 1

@@ -22,6 +22,7 @@ from hea_opt.rig.udp_driver import UdpDriver
 from hea_opt.sim import PlantConfig
 from hea_opt.trajectory import Trajectory
 from hea_opt.types import PressureCommand
+from tests.tolerances import TOL
 
 P = PRESETS["paper"]
 CFG = PlantConfig().with_regulator(dead_time=0.0, tau=0.03)
@@ -64,22 +65,23 @@ def test_lifecycle_and_tracking(make) -> None:  # type: ignore[no-untyped-def]
     d.configure()
     st = d.read()
     assert np.isfinite([st.angle, st.p1, st.p2]).all()
-    assert abs(st.p1) < 5e3 and abs(st.p2) < 5e3  # 0 kPa before the first command
+    assert abs(st.p1) < TOL["rig_pressure_track_pa"] and abs(st.p2) < TOL["rig_pressure_track_pa"]
     first = d.activate()
     assert d.state is DriverState.ACTIVE
     hold_for(d, 0.05)  # commanding the measured pressures: no jump
     st = d.read()
-    assert abs(st.p1 - first.p1) < 5e3 and abs(st.p2 - first.p2) < 5e3
+    tol = TOL["rig_pressure_track_pa"]
+    assert abs(st.p1 - first.p1) < tol and abs(st.p2 - first.p2) < tol
     hold_for(d, 0.4, PressureCommand(60e3, 30e3))
     st = d.read()
-    assert st.p1 == pytest.approx(60e3, abs=5e3) and st.p2 == pytest.approx(30e3, abs=5e3)
+    assert st.p1 == pytest.approx(60e3, abs=tol) and st.p2 == pytest.approx(30e3, abs=tol)
     # eq (2): the equilibrium moves the way k1 xP1 - k2 xP2 says
     assert np.sign(st.angle) == np.sign(forward(P, 60e3, 30e3)[0]) != 0
     d.safe_stop("vent")
     assert d.state is DriverState.INACTIVE
     hold_for(d, 0.4)
     st = d.read()
-    assert abs(st.p1) < 5e3 and abs(st.p2) < 5e3
+    assert abs(st.p1) < TOL["rig_vented_pa"] and abs(st.p2) < TOL["rig_vented_pa"]
     d.close()
     assert d.state is DriverState.CLOSED
     with pytest.raises(DriverStateError):
@@ -101,7 +103,7 @@ def test_exit_by_exception_leaves_safe_state(make) -> None:  # type: ignore[no-u
     hold_for(d2, 0.3)
     st = d2.read()
     d2.close()
-    assert abs(st.p1) < 10e3 and abs(st.p2) < 10e3
+    assert abs(st.p1) < TOL["rig_vented_pa"] and abs(st.p2) < TOL["rig_vented_pa"]
 
 
 def test_estop_latches_until_reset(make) -> None:  # type: ignore[no-untyped-def]

@@ -46,4 +46,29 @@ TOL = {
     "plan_plant_waypoint_k": 2e-3,
     # a pressure read back from the CSV (9 significant digits), relative
     "plan_csv_rel": 1e-8,
+    # MPC prediction model (one 10 ms period) against a fine ODE solve of the same physics,
+    # for realistic steps (|u - p| <= 30 kPa): the discretisation holds K at the mean
+    # pressure and moves the equilibrium linearly (measured worst 5e-4 rad, 0.11 rad/s, 3 Pa)
+    "mpc_step_angle_abs": 1e-3,
+    "mpc_step_omega_abs": 0.2,
+    "mpc_step_pressure_abs": 10.0,
+    # model Jacobians / condensed sensitivities vs central finite differences, relative
+    # to the largest entry (FD truncation and rounding, not model error)
+    "mpc_fd_rel": 1e-5,
+    # offset-free steady state: two encoder counts at 2000 P/R x4 (0.045 deg each) [deg]
+    "mpc_offset_free_deg": 0.09,
+    # offset state vs the true constant load torque after settling [N m] (5 % of 0.02)
+    "mpc_load_estimate_abs": 1e-3,
+    # LTV vs NMPC first commands on a small-signal step (1 deg, 0.01 N m/rad) [Pa]:
+    # OSQP's eps (1e-4 bar = 10 Pa) times the condition of the two QPs, plus the
+    # second-order difference of their linearisation points
+    "mpc_small_signal_pa": 300.0,
+    # a fallback or an accepted command against the hard limits [Pa] (exact clip)
+    "mpc_limit_pa": 1e-6,
+    # rig contract: a measured pressure vs its command after settling [Pa]; the regulator
+    # (30 ms lag) has settled to < 1e-5 after 0.4 s, so this is the sensor noise and the
+    # 1-2 ms age of the sample on the wire (5 kPa = 1.7 % of 300 kPa)
+    "rig_pressure_track_pa": 5e3,
+    # rig selftest/contract: "vented" / "at rest" means below this [Pa]
+    "rig_vented_pa": 10e3,
 }

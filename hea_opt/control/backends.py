@@ -123,7 +123,7 @@ class OsqpBackend:
             eps_rel=eps_rel,
             max_iter=max_iter,
             check_termination=check_termination,
-            polish=False,
+            polishing=False,
             warm_starting=True,
             verbose=False,
             adaptive_rho=True,

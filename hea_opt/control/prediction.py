@@ -11,11 +11,10 @@ theta*(p) and K*(p) are the paper's forward map (eqs (2)-(4) read forward, tau =
 Outputs are the angle and the model stiffness K*(p). The dead time is kept out of
 the optimisation: the state is predicted over it with the commands already sent.
 
-The sample step is integrated with ``substeps`` RK4 steps inside one CasADi
-Function (the 10-30 Hz, lightly damped mechanical mode is not Euler material at
-100 Hz). :func:`build_condensed_qp` eliminates the states of the multiple-shooting
-QP linearised at given state/input trajectories (the condensed QP in move-blocked
-inputs and two slacks), as one CasADi Function.
+The sample step is discretised exactly for coefficients frozen over the period
+(the 10-30 Hz, lightly damped mechanical mode is not Euler material at 100 Hz):
+see :meth:`PredictionModel._discrete`. The condensed QP built on it is in
+:mod:`hea_opt.control.qp`.
 """
 
 from __future__ import annotations
@@ -55,8 +54,6 @@ class ModelConfig:
         Regulator time constant ``lag + lag_per_pa * p`` [s], [s/Pa].
     dead_time
         Regulator transport delay [s]; rounded to whole control periods.
-    substeps
-        RK4 steps per control period.
     """
 
     inertia: float = 2.3e-5
@@ -64,7 +61,6 @@ class ModelConfig:
     lag: float = 0.040
     lag_per_pa: float = 3e-7
     dead_time: float = 0.030
-    substeps: int = 4
 
     def __post_init__(self) -> None:
         for name in ("inertia", "damping", "lag", "lag_per_pa", "dead_time"):
@@ -72,12 +68,6 @@ class ModelConfig:
             if v < 0 or (v == 0 and name in ("inertia", "lag")):
                 raise InvalidInputError(f"model.{name}", f"must be > 0, got {v}")
             object.__setattr__(self, name, v)
-        if isinstance(self.substeps, bool) or not isinstance(self.substeps, int) or not (
-            1 <= self.substeps <= 50
-        ):
-            raise InvalidInputError(
-                "model.substeps", f"must be an int in 1..50, got {self.substeps!r}"
-            )
 
 
 def theta_star_sym(p: JointParams, p1: ca.SX, p2: ca.SX) -> ca.SX:

@@ -59,10 +59,9 @@ TOL = {
     "mpc_offset_free_deg": 0.09,
     # offset state vs the true constant load torque after settling [N m] (5 % of 0.02)
     "mpc_load_estimate_abs": 1e-3,
-    # LTV vs NMPC first commands on a small-signal step (1 deg, 0.01 N m/rad) [Pa]:
-    # OSQP's eps (1e-4 bar = 10 Pa) times the condition of the two QPs, plus the
-    # second-order difference of their linearisation points
-    "mpc_small_signal_pa": 300.0,
+    # LTV vs NMPC plans on a small-signal step (1 deg, 0.01 N m/rad), relative to the
+    # plan's response: the linearisations differ at second order (a few % at 1 deg)
+    "mpc_small_signal_rel": 0.02,
     # a fallback or an accepted command against the hard limits [Pa] (exact clip)
     "mpc_limit_pa": 1e-6,
     # rig contract: a measured pressure vs its command after settling [Pa]; the regulator

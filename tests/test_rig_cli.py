@@ -112,11 +112,16 @@ def test_emulator_prints_port_and_stops_on_sigterm(emulator) -> None:  # type: i
         assert st.seq_echo == 1 and st.flags == 0
         for bad in (b"HEAC", pack_command(Command(1, 2, 100, 0.0, 1.0, 1.0, 0))[:-1] + b"\0"):
             s.sendto(bad, ("127.0.0.1", port))
+        # datagrams are served in order: the next reply answers this valid one, so the two
+        # invalid ones before it were processed and got no reply
+        s.sendto(pack_command(Command(2, 2, 100, 0.0, 0.0, 0.0, 0)), ("127.0.0.1", port))
+        st = unpack_state(s.recv(2048))
+        assert st.seq_echo == 2 and st.state_seq == 2
     proc.send_signal(signal.SIGTERM)
     out, _ = proc.communicate(timeout=10)
     assert proc.returncode == 0
     counters = json.loads(out.split("stopped: ", 1)[1])
-    assert counters["dropped"] == 2 and counters["accepted"] == 1
+    assert counters["dropped"] == 2 and counters["accepted"] == 2
     assert counters["dropped_by_reason"] == {"size": 1, "crc": 1}
 
 
@@ -175,3 +180,55 @@ def test_selftest_against_emulator(emulator, capsys: pytest.CaptureFixture[str])
     names = [c["name"] for c in report["checks"]]
     assert names == ["link", "sensors", "pressure", "watchdog", "reset", "vent"]
     assert rc == 0 and report["passed"], report
+
+
+@pytest.mark.network
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_ctrl_c_and_sigterm_safe_stop_and_close_log(emulator, ref: Path, tmp_path: Path,  # type: ignore[no-untyped-def]
+                                                    sig: signal.Signals) -> None:
+    _, port = emulator
+    log = tmp_path / "run.csv"
+    run = subprocess.Popen([*CLI, "run", "--reference", str(ref), "--driver",
+                            f"udp://127.0.0.1:{port}", "--duration", "60", "--safe-state", "vent",
+                            "--log", str(log), "--json"],
+                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ENV)
+    try:
+        _wait_rows(log, 20, run)
+        run.send_signal(sig)
+        out, err = run.communicate(timeout=30)
+    finally:
+        if run.poll() is None:
+            run.kill()
+            run.wait()
+    assert run.returncode == 130
+    assert err.strip().splitlines() == ["hea-opt run: interrupted"]
+    summary = json.loads(out.strip().splitlines()[-1])
+    assert summary["outcome"] == "interrupted"
+    text = log.read_text()
+    assert text.endswith("\n")
+    assert len(read_run_log(log)["t_s"]) == summary["cycles"]  # closed whole: every cycle
+    # a new session sees the rig vented
+    from hea_opt.model.params import PRESETS
+    from hea_opt.rig.udp_driver import UdpDriver
+
+    with UdpDriver("127.0.0.1", port, PRESETS["paper"]) as d:
+        clk = d.clock
+        clk.sleep_until(clk.now() + 0.3)
+        st = d.read()
+    assert max(st.p1, st.p2) < 10e3
+
+
+def test_run_sim_with_plant_params_file(ref: Path, tmp_path: Path,
+                                        capsys: pytest.CaptureFixture[str]) -> None:
+    from hea_opt.model.params import PRESETS
+    from hea_opt.sim import PlantConfig, plant_toml
+
+    path = tmp_path / "plant.toml"
+    # model mismatch: the plant's actuators are 10 % stiffer than the controller's model
+    p = PRESETS["paper"]
+    path.write_text(plant_toml(p.with_(k1=1.1 * p.k1, k2=1.1 * p.k2), PlantConfig()))
+    rc = main(["run", "--reference", str(ref), "--driver", "sim", "--plant-params", str(path),
+               "--hysteresis", "on", "--rate", "50", "--json"])
+    assert rc == 0
+    s = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert s["cycles"] == 100 and s["faults"] == 0

@@ -79,9 +79,11 @@ class Driver(ABC):
         self._applied: tuple[float, float] | None = None
         self._ramping = False
         self._latched: RigFault | None = None
-        #: activate() clears a rig watchdog latch this session has not seen (the one every
-        #: session leaves behind when it stops talking); other faults need reset().
+        #: before the first activate(), a rig watchdog latch is the one the previous session
+        #: left when it stopped talking: read() reports it, activate() clears it.
+        #: Other faults, and any latch after arming, raise and need reset().
         self.clear_stale_watchdog = True
+        self._armed = False
 
     # -- hooks ----------------------------------------------------------------
     @abstractmethod
@@ -112,19 +114,15 @@ class Driver(ABC):
     def activate(self) -> JointState:
         """Arm: read the rig, then command exactly the measured pressures. Returns that state.
 
-        A latched rig watchdog found here (left by a previous session) is reset first,
-        unless ``clear_stale_watchdog`` is False; any other latched fault raises.
+        A latched rig watchdog found before this session ever armed (the latch every
+        session leaves when it stops talking) is reset first, unless
+        ``clear_stale_watchdog`` is False; any other latched fault raises.
         """
         self._require(DriverState.INACTIVE)
-        try:
-            st = self.read()
-        except RigFault as exc:
-            if exc.code != FaultCode.WATCHDOG or not self.clear_stale_watchdog:
-                raise
-            # Not seen by this session: the latch a previous session left when it went quiet.
+        st = self.read()
+        if st.flags & Flags.FAULT_LATCHED:  # only a previous session's watchdog gets here
             log.info("clearing the watchdog latch left on the rig by a previous session")
-            self.reset()
-            st = self.read()
+            st = self.reset()
         c = self.safety
         p1 = min(max(st.p1, c.p_min), c.p_max)
         p2 = min(max(st.p2, c.p_min), c.p_max)
@@ -132,6 +130,7 @@ class Driver(ABC):
         self._send(Mode.RUN, p1, p2)
         self._applied = (p1, p2)
         self.state = DriverState.ACTIVE
+        self._armed = True
         return st
 
     def read(self) -> JointState:
@@ -313,6 +312,15 @@ class Driver(ABC):
         self.last_state = st
         self.recent_states.append(st)
         if st.flags & Flags.FAULT_LATCHED:
+            if (
+                st.fault == FaultCode.WATCHDOG
+                and self.clear_stale_watchdog
+                and not self._armed
+                and self.state is DriverState.INACTIVE
+            ):
+                # Not caused by this session (it never armed): the latch a previous session
+                # left when it went quiet. Reported in the state; activate() clears it.
+                return st
             try:
                 name = FaultCode(st.fault).name.lower().replace("_", "-")
             except ValueError:

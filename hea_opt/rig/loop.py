@@ -242,7 +242,10 @@ def run_closed_loop(
             outcome = "interrupted" if isinstance(exc, KeyboardInterrupt) else "fault"
             error = str(exc) or type(exc).__name__
             result_box["faults"] += 1
-            driver.ensure_safe()
+            try:
+                driver.ensure_safe()
+            except BaseException as second:  # keep the first error; the safe state was tried
+                log.error("safe stop after %s failed: %s", type(exc).__name__, second)
             raise
     except BaseException as exc:
         res = _result(rec, rate, result_box, outcome, error, driver, log_path)

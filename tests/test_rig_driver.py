@@ -273,3 +273,43 @@ def test_bad_urls(url: str) -> None:
     with pytest.raises(InvalidInputError) as info:
         parse_udp_url(url)
     assert info.value.field == "driver"
+
+
+def _latched_by_a_previous_session():  # type: ignore[no-untyped-def]
+    d, tr, clock = rig(wd=20)
+    d.configure()
+    d.activate()
+    d.close()
+    clock.advance(1.0)
+    tr.core.check(clock.now())
+    assert tr.core.latched and tr.core.fault == 1
+    return UdpDriver("127.0.0.1", 9, P, safety=d.safety, clock=clock, transport=tr), tr
+
+
+def test_previous_sessions_latch_is_reported_not_raised_before_arming() -> None:
+    d2, tr = _latched_by_a_previous_session()
+    d2.configure()
+    st = d2.read()  # a session that only looks sees the latch in the flags
+    assert st.fault == 1 and d2.state is DriverState.INACTIVE
+    assert tr.core.latched  # and nothing cleared it
+
+
+def test_previous_sessions_latch_raises_when_auto_clear_is_off() -> None:
+    d2, tr = _latched_by_a_previous_session()
+    d2.clear_stale_watchdog = False
+    d2.configure()
+    with pytest.raises(RigFault) as info:
+        d2.activate()
+    assert info.value.code == 1 and tr.core.latched
+    assert all(c.mode != Mode.RESET for c in tr.commands())
+
+
+def test_latch_after_arming_always_raises() -> None:
+    d, tr, clock = rig(wd=20)
+    d.configure()
+    d.activate()
+    d.safe_stop()  # disarmed, but this session armed: a later latch is ours
+    clock.advance(0.05)
+    with pytest.raises(RigFault) as info:
+        d.read()
+    assert info.value.code == 1 and d.state is DriverState.FAULT

@@ -116,7 +116,7 @@ def selftest(args: argparse.Namespace) -> int:
         print_json(report.to_dict())
     else:
         for check in report.checks:
-            mark = "ok  " if check.passed else "FAIL"
+            mark = "skip" if check.skipped else ("ok  " if check.passed else "FAIL")
             sys.stdout.write(f"{mark} {check.name}: {check.detail}\n")
         sys.stdout.write("selftest passed\n" if report.passed else "selftest FAILED\n")
     return 0 if report.passed else 4

@@ -24,8 +24,7 @@ def _start_emulator() -> tuple[subprocess.Popen[str], int]:
         [sys.executable, "-m", "hea_opt.cli.main", "rig-emulator", "--port", "0"],
         stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True, env=env,
     )
-    assert proc.stdout is not None
-    line = proc.stdout.readline()
+    line = proc.stdout.readline() if proc.stdout is not None else ""
     if "port" not in line:
         proc.kill()
         raise RuntimeError(f"emulator did not start: {line!r}")

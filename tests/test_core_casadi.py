@@ -104,20 +104,34 @@ def test_workspace_map_mask_and_margin() -> None:
     lo, hi = stiffness_band(PAPER, th)
     inside = (ks[:, None] >= lo[None, :] - 1e-12) & (ks[:, None] <= hi[None, :] + 1e-12)
     np.testing.assert_array_equal(ws.feasible, inside)
-    np.testing.assert_allclose(
-        ws.margin,
-        np.minimum.reduce([ws.p1, 300e3 - ws.p1, ws.p2, 300e3 - ws.p2]),
-    )
+    np.testing.assert_array_equal(ws.margin >= 0, inside)
+    # on the top edge one pressure sits on p_min: the margin is exactly zero there, and
+    # 0.01 Nm/rad below the edge it is that actuator's slope beta_i (pressures are affine
+    # in K at fixed angle) times 0.01
+    for j, t in enumerate(th):
+        edge = workspace_map(PAPER, [t], [hi[j], hi[j] - 0.01])
+        assert edge.margin[0, 0] == pytest.approx(0.0, abs=1e-6)
+        P1a, P2a = inverse_pressures(PAPER, t, 0.0)
+        P1b, P2b = inverse_pressures(PAPER, t, 1.0)
+        beta = (float(P1a - P1b), float(P2a - P2b))  # Pa per Nm/rad, both positive
+        at_zero = 0 if t >= 0 else 1  # the more extended actuator empties first
+        assert edge.margin[1, 0] == pytest.approx(0.01 * beta[at_zero], rel=1e-9)
 
 
 def test_bad_input_is_refused_before_any_solve(monkeypatch: pytest.MonkeyPatch) -> None:
-    from hea_opt.model import casadi_model
+    from hea_opt.model import envelope as envelope_module
+    from hea_opt.model import solve as solve_module
 
-    def boom(*a: object, **k: object) -> None:
+    calls = []
+
+    def spy(*a: object, **k: object) -> None:
+        calls.append(a)
         raise AssertionError("a solver was built")
 
-    monkeypatch.setattr(casadi_model, "casadi_equilibrium", boom)
-    for bad in (float("nan"), float("inf"), "3", None):
+    # patch the names the callers use
+    monkeypatch.setattr(solve_module, "casadi_equilibrium", spy)
+    monkeypatch.setattr(envelope_module, "casadi_equilibrium", spy)
+    for bad in (float("nan"), float("inf"), "3", None, 1e308):
         with pytest.raises(InvalidInputError, match="angle"):
             solve_pressures(PAPER, bad, 0.2)  # type: ignore[arg-type]
         with pytest.raises(InvalidInputError, match="stiffness"):
@@ -126,5 +140,55 @@ def test_bad_input_is_refused_before_any_solve(monkeypatch: pytest.MonkeyPatch) 
             solve_pressures(PAPER, 0.1, 0.2, bad)  # type: ignore[arg-type]
     with pytest.raises(InvalidInputError, match=r"angles\[2\]"):
         envelope(PAPER, [0.0, 0.1, float("nan")])
+    with pytest.raises(InvalidInputError, match="angles"):
+        envelope(PAPER, [[0.0, 0.1]])
     with pytest.raises(InvalidInputError, match="method"):
         solve_pressures(PAPER, 0.1, 0.2, method="magic")
+    assert calls == []
+    # and the spy is really in the path a valid call takes
+    with pytest.raises(AssertionError, match="a solver was built"):
+        solve_pressures(PAPER, 0.1, 0.2)
+    assert len(calls) == 1
+
+
+def test_non_monotone_actuator_is_refused() -> None:
+    c = PAPER.c1
+    act = PolynomialActuator((c, -c / 300e3), (c,))  # elongation falls past 150 kPa
+    with pytest.raises(InvalidInputError, match="coef1"):
+        solve_pressures(PAPER, 0.0, 0.6, actuator=act)
+    with pytest.raises(InvalidInputError, match="coef1"):
+        envelope(PAPER, [0.0], actuator=act)
+
+
+def test_polynomial_coefficients_are_validated_and_hashable() -> None:
+    c = PAPER.c1
+    act = PolynomialActuator([c], [c])  # type: ignore[arg-type]
+    assert act.coef1 == (c,)
+    lin = solve_pressures(PAPER, 0.2, 0.3)
+    sol = solve_pressures(PAPER, 0.2, 0.3, actuator=act)  # same law as the linear one
+    assert sol.p1 == pytest.approx(lin.p1, rel=TOL["casadi_vs_closed_rel"])
+    with pytest.raises(InvalidInputError, match=r"coef2\[0\]"):
+        PolynomialActuator((c,), (float("nan"),))
+    with pytest.raises(InvalidInputError, match="coef1"):
+        PolynomialActuator((), (c,))
+
+
+def test_root_failure_at_a_feasible_target_is_not_called_infeasible() -> None:
+    # An increasing actuator whose elongation saturates so hard that Newton from every
+    # starting guess overshoots is hard to build; instead, break the root-finder and keep
+    # the envelope: a reachable target must then come back as a numerical error.
+    from hea_opt.model.casadi_model import casadi_equilibrium
+
+    eq = casadi_equilibrium(PAPER)
+    original = eq.solve
+
+    def failing(*a: object, **k: object) -> tuple[np.ndarray, bool, float]:
+        return np.array([np.nan, np.nan]), False, float("nan")
+
+    eq.solve = failing  # type: ignore[method-assign]
+    try:
+        sol = solve_pressures(PAPER, 0.2, 0.3)
+    finally:
+        eq.solve = original  # type: ignore[method-assign]
+    assert sol.status is Status.NUMERICAL_ERROR
+    assert sol.p1 is None and sol.p2 is None and sol.nearest is None

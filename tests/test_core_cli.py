@@ -143,6 +143,8 @@ def test_params_list_and_show(capsys: pytest.CaptureFixture[str]) -> None:
         (["solve", "--angle", "inf", "--stiffness", "0.2"], "angle"),
         (["solve", "--angle", "-inf", "--stiffness", "0.2"], "angle"),
         (["solve", "--angle", "abc", "--stiffness", "0.2"], "angle"),
+        (["solve", "--angle", "1e308", "--stiffness", "0.2"], "angle"),
+        (["solve", "--angle", "10", "--stiffness", "0.2", "--torque", "1e308"], "torque"),
         (["solve", "--angle", "10", "--stiffness", "NaN"], "stiffness"),
         (["solve", "--angle", "10", "--stiffness", "0.2", "--torque", "x"], "torque"),
         (["solve", "--angle", "10", "--stiffness", "0.2", "--p-max", "nan"], "p-max"),

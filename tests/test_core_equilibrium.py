@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given
+from hypothesis import assume, given
 from hypothesis import strategies as st
 
 from hea_opt.model.equilibrium import (
@@ -82,11 +82,12 @@ def test_inverse_satisfies_eq2_and_eq4_with_torque() -> None:
 def test_round_trip_forward_of_inverse(angle_deg: float, frac: float, tau: float) -> None:
     th = math.radians(angle_deg)
     lo, hi = stiffness_band(ASYM, th, tau)
-    if not np.isfinite(lo):
-        return  # nothing feasible at this angle and load: covered by the envelope tests
+    assume(np.isfinite(lo))  # nothing feasible at this angle and load: the envelope tests
     K = float(lo + frac * (hi - lo))
     P1, P2 = inverse_pressures(ASYM, th, K, tau)
-    assert ASYM.p_min - 1e-6 <= float(P1) <= ASYM.p_max + 1e-6
+    slack = TOL["bound_slack_pa"]
+    assert ASYM.p_min - slack <= float(P1) <= ASYM.p_max + slack
+    assert ASYM.p_min - slack <= float(P2) <= ASYM.p_max + slack
     th2, K2 = forward(ASYM, P1, P2, tau)
     assert float(th2) == pytest.approx(th, abs=1e-12)
     assert float(K2) == pytest.approx(K, rel=1e-9, abs=1e-12)
@@ -161,9 +162,18 @@ def test_table2_against_eq7() -> None:
     assert eq7_stiffness(0.47, 5, 0.019) == pytest.approx(0.102, abs=5e-4)
     assert eq7_stiffness(1.85, 10, 0.019) == pytest.approx(0.201, abs=5e-4)
     assert eq7_stiffness(4.23, 15, 0.019) == pytest.approx(0.307, abs=5e-4)
-    for rows in TABLE_II.values():
-        for push, force, k_quoted in rows:
-            assert eq7_stiffness(force, push, 0.019) == pytest.approx(k_quoted, abs=0.0051)
+    # every row within the rounding of its quoted numbers, except three rows that need the
+    # paper's own standard deviation as well (0.2047 vs 0.201, 0.2939 vs 0.296, 0.3070 vs
+    # 0.306: the mean of F' r / theta over trials need not equal eq (7) on the mean F')
+    beyond_rounding = set()
+    for k_cmd, rows in TABLE_II.items():
+        for push, force, k_quoted, k_sd in rows:
+            diff = abs(eq7_stiffness(force, push, 0.019) - k_quoted)
+            bound = 0.019 / math.radians(push) * 0.005 + 0.0005
+            assert diff <= bound + k_sd
+            if diff > bound:
+                beyond_rounding.add((k_cmd, push))
+    assert beyond_rounding == {(0.2, 5.0), (0.3, 5.0), (0.3, 15.0)}
 
 
 def test_reproduce_verdicts() -> None:

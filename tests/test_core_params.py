@@ -85,6 +85,14 @@ def test_bad_toml_is_refused_naming_the_key(tmp_path: Path, text: str, field: st
     assert field in str(exc.value)
 
 
+def test_unknown_tables_are_refused(tmp_path: Path) -> None:
+    f = tmp_path / "t.toml"
+    f.write_text(GOOD + "\n[plnt]\nfoo = 1\n")
+    with pytest.raises(InvalidInputError) as exc:
+        load_params(f)
+    assert exc.value.field == "t.toml.plnt"
+
+
 def test_invalid_toml_syntax_and_missing_file(tmp_path: Path) -> None:
     f = tmp_path / "broken.toml"
     f.write_text("A1 = = 3\n")

@@ -10,6 +10,9 @@ TOL = {
     "casadi_vs_closed_rel": 1e-6,
     # envelope edges, CasADi vs closed form [N m/rad]
     "envelope_abs": 1e-6,
+    # a pressure computed on a band edge may sit this far outside the bound [Pa]
+    # (round-off of an affine map evaluated at 3e5 Pa)
+    "bound_slack_pa": 1e-6,
     # brute-force grid checks: half a grid cell of the pressure grid, in stiffness [N m/rad]
     "bruteforce_k_abs": 2e-3,
     # CasADi vs closed-form nearest point [rad, N m/rad]: the CasADi band accepts a root

@@ -53,11 +53,15 @@ class PolynomialActuator:
 
     def __post_init__(self) -> None:
         for name in ("coef1", "coef2"):
-            values = getattr(self, name)
+            try:
+                values = tuple(getattr(self, name))
+            except TypeError:
+                raise InvalidInputError(name, "expected a sequence of numbers") from None
             if len(values) == 0:
                 raise InvalidInputError(name, "needs at least one coefficient")
-            for j, v in enumerate(values):
-                finite_scalar(f"{name}[{j}]", v)
+            object.__setattr__(
+                self, name, tuple(finite_scalar(f"{name}[{j}]", v) for j, v in enumerate(values))
+            )
 
     def elongation(self, i: int, p: ca.SX) -> ca.SX:
         coef = self.coef1 if i == 1 else self.coef2
@@ -69,7 +73,6 @@ class PolynomialActuator:
     def check_monotone(self, p_max: float, n: int = 301) -> None:
         """Refuse a model whose elongation is not increasing on [0, p_max] [Pa]."""
         for i, coef in ((1, self.coef1), (2, self.coef2)):
-            prev = None
             for k in range(n):
                 p = p_max * k / (n - 1)
                 d = sum((j + 1) * c * p**j for j, c in enumerate(coef))
@@ -77,5 +80,3 @@ class PolynomialActuator:
                     raise InvalidInputError(
                         f"coef{i}", f"elongation not increasing at {p / 1e3:.1f} kPa"
                     )
-                prev = d
-            del prev

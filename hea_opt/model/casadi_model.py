@@ -199,6 +199,10 @@ def casadi_equilibrium(
     eq = _CACHE.get(key)
     if eq is None:
         act = LinearActuator.from_params(params) if actuator is None else actuator
+        check = getattr(act, "check_monotone", None)
+        if check is not None:
+            # the envelope and the solver assume xP_i increasing on the pressure range
+            check(params.p_max)
         eq = CasadiEquilibrium(params, act)
         if len(_CACHE) > 32:
             _CACHE.clear()

@@ -19,6 +19,8 @@ WORKED_EXAMPLE = {"angle_deg": -30.0, "stiffness": 0.2, "p1_kpa": 126.0, "p2_kpa
 
 _REQUIRED = ("A1", "A2", "k1", "k2", "r", "x01", "x02", "a")
 _OPTIONAL = ("p_min_kpa", "p_max_kpa", "k_floor")
+#: sub-tables a params file may hold; the core leaves them to their owners
+_TABLES = ("plant",)
 
 
 @dataclass(frozen=True)
@@ -184,9 +186,12 @@ def get_preset(name: str) -> JointParams:
 def params_from_mapping(data: dict[str, Any], source: str = "params") -> JointParams:
     """Build :class:`JointParams` from a mapping with exactly the known keys.
 
-    Sub-tables (TOML ``[plant]`` and the like) are ignored here: other layers
-    (the simulator) read and validate them.
+    The one sub-table allowed is ``[plant]`` (plant-only keys, read and
+    validated by the simulator); any other table is refused.
     """
+    for key, value in data.items():
+        if isinstance(value, dict) and key not in _TABLES:
+            raise InvalidInputError(f"{source}.{key}", "unknown table (known: [plant])")
     flat = {k: v for k, v in data.items() if not isinstance(v, dict)}
     known = set(_REQUIRED) | set(_OPTIONAL)
     for key in flat:

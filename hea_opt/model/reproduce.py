@@ -15,12 +15,21 @@ from hea_opt.model.envelope import envelope
 from hea_opt.model.equilibrium import inverse_pressures
 from hea_opt.model.params import PRESETS, WORKED_EXAMPLE, JointParams
 
-#: Table II of the paper: K_cmd -> rows of (push angle [deg], F' mean [N], K_j mean [Nm/rad]).
-TABLE_II: dict[float, tuple[tuple[float, float, float], ...]] = {
-    0.1: ((5.0, 0.47, 0.103), (10.0, 0.92, 0.101), (15.0, 1.40, 0.102)),
-    0.2: ((5.0, 0.94, 0.201), (10.0, 1.85, 0.202), (15.0, 2.76, 0.200)),
-    0.3: ((5.0, 1.35, 0.296), (10.0, 2.79, 0.303), (15.0, 4.23, 0.306)),
+#: Table II of the paper: K_cmd -> rows of
+#: (push angle [deg], F' mean [N], K_j mean [Nm/rad], K_j SD [Nm/rad]).
+TABLE_II: dict[float, tuple[tuple[float, float, float, float], ...]] = {
+    0.1: ((5.0, 0.47, 0.103, 0.00099), (10.0, 0.92, 0.101, 0.00044), (15.0, 1.40, 0.102, 0.00032)),
+    0.2: ((5.0, 0.94, 0.201, 0.0061), (10.0, 1.85, 0.202, 0.0024), (15.0, 2.76, 0.200, 0.0015)),
+    0.3: ((5.0, 1.35, 0.296, 0.0045), (10.0, 2.79, 0.303, 0.0030), (15.0, 4.23, 0.306, 0.0034)),
 }
+
+
+def table2_rounding_bound(push_deg: float, r: float) -> float:
+    """Largest |eq (7) - quoted K| explained by rounding alone [Nm/rad].
+
+    F' is quoted to 0.01 N (error <= 0.005 N) and K to 0.001 Nm/rad (<= 0.0005).
+    """
+    return r / math.radians(push_deg) * 0.005 + 0.0005
 
 
 @dataclass(frozen=True)
@@ -101,16 +110,29 @@ def zero_stiffness_at_90(params: JointParams) -> Check:
 
 
 def table2(r: float) -> list[Check]:
+    """Eq (7) on each quoted mean force against the quoted mean stiffness.
+
+    A row holds when the difference is within rounding, or within rounding
+    plus one of the paper's own standard deviations (then the note says so).
+    """
     out = []
     for k_cmd, rows in TABLE_II.items():
-        for push, force, k_quoted in rows:
+        for push, force, k_quoted, k_sd in rows:
             k = eq7_stiffness(force, push, r)
+            diff = abs(k - k_quoted)
+            bound = table2_rounding_bound(push, r)
+            note = ""
+            if diff > bound:
+                note = (f"off by {diff:.4f}, more than rounding ({bound:.4f}) but within the "
+                        f"paper's SD ({k_sd})" if diff <= bound + k_sd else
+                        f"off by {diff:.4f}: beyond rounding and the paper's SD")
             out.append(
                 Check(
                     f"Table II K={k_cmd:g}, push {push:g} deg: eq (7) from F' = {force} N",
                     f"{k_quoted:.3f} Nm/rad",
-                    f"{k:.3f} Nm/rad",
-                    abs(k - k_quoted) < 0.0051,
+                    f"{k:.4f} Nm/rad",
+                    diff <= bound + k_sd,
+                    note,
                 )
             )
     return out

@@ -30,7 +30,7 @@ from hea_opt.model.casadi_model import casadi_equilibrium
 from hea_opt.model.equilibrium import inverse_pressures, stiffness_band
 from hea_opt.model.params import JointParams
 from hea_opt.status import Status
-from hea_opt.validation import finite_scalar
+from hea_opt.validation import in_range
 
 Band = Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]
 
@@ -111,10 +111,11 @@ def nearest_feasible_target(
     params: JointParams, angle: float, stiffness: float, band: Band, grid: int = 2001
 ) -> tuple[float, float] | None:
     """Apply the nearest-feasible rule -> (angle [rad], stiffness [N m/rad]); None if nothing is."""
-    k_lo, k_hi = band(np.array([angle]))
-    if np.isfinite(k_lo[0]):
-        return angle, float(np.clip(stiffness, k_lo[0], k_hi[0]))
     lo, hi = angle_domain(params)
+    if lo < angle < hi:
+        k_lo, k_hi = band(np.array([angle]))
+        if np.isfinite(k_lo[0]):
+            return angle, float(np.clip(stiffness, k_lo[0], k_hi[0]))
     margin = 1e-9 * (hi - lo)
     ths = np.linspace(lo + margin, hi - margin, grid)
     ok = np.isfinite(band(ths)[0])
@@ -143,12 +144,18 @@ def nearest_feasible_target(
     return good, float(np.clip(stiffness, k_lo[0], k_hi[0]))
 
 
+#: Magnitudes beyond which nothing is physical for this joint and the arithmetic
+#: would overflow: angle [rad], stiffness [N m/rad], torque [N m]. (The paper's joint
+#: holds about 1.25 N m at 90 deg; its stiffness is at most 0.8 N m/rad.)
+INPUT_LIMITS = {"angle": 1e3, "stiffness": 1e3, "torque": 1e3}
+
+
 def _check_target(angle: float, stiffness: float, torque: float) -> tuple[float, float, float]:
-    return (
-        finite_scalar("angle", angle),
-        finite_scalar("stiffness", stiffness),
-        finite_scalar("torque", torque),
-    )
+    out = []
+    for name, value in (("angle", angle), ("stiffness", stiffness), ("torque", torque)):
+        lim = INPUT_LIMITS[name]
+        out.append(in_range(name, value, -lim, lim))
+    return out[0], out[1], out[2]
 
 
 def solve_pressures(
@@ -168,15 +175,28 @@ def solve_pressures(
         Joint parameters, including the pressure bounds and stiffness floor.
     angle, stiffness, torque
         The target; ``torque`` has the paper's sign (positive moves the
-        equilibrium toward negative angles).
+        equilibrium toward negative angles). The load enters through eq (2)
+        as written, i.e. against the tangent stiffness (k1 + k2) r^2; the
+        simulated joint's law deflects under a load by torque / K* instead
+        (docs/simulator.md), so feedforward with a load misses on the plant by
+        torque (1/K - 1/((k1 + k2) r^2)). Feedback (MPC's offset state) removes it.
     method
         ``"casadi"`` (default: the CasADi rootfinder on eqs (2), (4)) or
         ``"closed"`` (eqs (5)-(6)). ``actuator`` only applies to ``"casadi"``.
 
+    Returns
+    -------
+    PressureSolution
+        ``OPTIMAL`` with pressures; ``INFEASIBLE`` with the nearest feasible
+        point; or ``NUMERICAL_ERROR`` (no pressures) when the band says the
+        target is reachable but the root could not be found, which only a
+        badly behaved actuator model can cause.
+
     Raises
     ------
     InvalidInputError
-        Non-finite or non-numeric input, or an unknown method (before any solve).
+        Non-finite, non-numeric or absurdly large input (:data:`INPUT_LIMITS`),
+        or an unknown method (before any solve).
     """
     th, k, tau = _check_target(angle, stiffness, torque)
     if method not in ("casadi", "closed"):
@@ -204,6 +224,21 @@ def solve_pressures(
             Status.OPTIMAL, th, k, tau, q1, q2, None, residual, time.perf_counter() - t0, method
         )
     band = _closed_band(p, tau) if method == "closed" else _casadi_band(p, tau, actuator)
+    if in_domain and pressures is None:
+        lo_k, hi_k = band(np.array([th]))
+        if np.isfinite(lo_k[0]) and lo_k[0] <= k <= hi_k[0]:
+            return PressureSolution(
+                Status.NUMERICAL_ERROR,
+                th,
+                k,
+                tau,
+                None,
+                None,
+                None,
+                residual,
+                time.perf_counter() - t0,
+                method,
+            )
     target = nearest_feasible_target(p, th, k, band)
     nearest = None
     if target is not None:
@@ -242,8 +277,19 @@ def _pressures(
         a, b = inverse_pressures(p, th, k, tau)
         return (float(a), float(b)), 0.0
     eq = casadi_equilibrium(p, actuator)
-    # the closed form of the linear model is only a starting guess here
-    x, ok, res = eq.solve(th, k, tau, (0.5 * (p.p_min_kpa + p.p_max_kpa),) * 2)
-    if not ok or res > 1e-9:
-        return None, res
-    return (float(x[0]), float(x[1])), res
+    lo, hi = p.p_min_kpa, p.p_max_kpa
+    mid, span = 0.5 * (lo + hi), hi - lo
+    res = math.nan
+    # starting guesses: the middle of the box first (exact for the linear model in one
+    # Newton step), then its corners for strongly nonlinear actuators
+    for guess in (
+        (mid, mid),
+        (lo + 0.1 * span,) * 2,
+        (hi - 0.1 * span,) * 2,
+        (lo + 0.1 * span, hi - 0.1 * span),
+        (hi - 0.1 * span, lo + 0.1 * span),
+    ):
+        x, ok, res = eq.solve(th, k, tau, guess)
+        if ok:
+            return (float(x[0]), float(x[1])), res
+    return None, res

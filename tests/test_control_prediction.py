@@ -184,3 +184,14 @@ def test_blocks_must_sum_to_horizon(model: PredictionModel) -> None:
     assert sum(default_blocks(50)) == 50
     assert sum(default_blocks(7)) == 7
     assert NX == 4
+
+
+def test_controller_inverse_matches_closed_form() -> None:
+    from hea_opt.control.ltv import LtvMpc
+
+    ctrl = LtvMpc(P, rate_hz=100.0, horizon=5, jit=False)
+    th = np.radians(np.linspace(-90, 90, 37))
+    k = np.linspace(0.05, 0.5, 37)
+    got = ctrl._inverse(th, k)
+    ref = np.vstack(inverse_pressures(P, th, k))
+    np.testing.assert_allclose(got, ref, rtol=TOL["closed_form_rel"], atol=1e-6)

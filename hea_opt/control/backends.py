@@ -139,10 +139,20 @@ class OsqpBackend:
         import osqp
 
         solver = osqp.OSQP()
-        solver.setup(P, q, A, l, u, **self.settings)
+        inf = float(solver.constant("OSQP_INFTY"))
+        solver.setup(P, q, A, np.maximum(l, -inf), np.minimum(u, inf), **self.settings)
         self._solver = solver
+        self._inf = inf
         self._n = P.shape[0]
         self._m = A.shape[0]
+        # The public wrapper's update()/solve() cost tens of microseconds of Python per
+        # call (derivative caches, an info namespace); the extension object underneath
+        # does the same work directly. Fall back to the wrapper if it is not there.
+        ext = getattr(solver, "_solver", None)
+        self._ext = ext if all(
+            hasattr(ext, a) for a in ("update_data_vec", "update_data_mat", "solve", "info",
+                                      "solution")
+        ) else None
 
     def _s(self) -> Any:
         if self._solver is None:
@@ -150,7 +160,14 @@ class OsqpBackend:
         return self._solver
 
     def update(self, q: Array, l: Array, u: Array, Px: Array, Ax: Array) -> None:
-        self._s().update(q=q, l=l, u=u, Px=Px, Ax=Ax)
+        s = self._s()
+        l = np.maximum(l, -self._inf)
+        u = np.minimum(u, self._inf)
+        if self._ext is not None:
+            self._ext.update_data_vec(q=q, l=l, u=u)
+            self._ext.update_data_mat(P_x=Px, P_i=None, A_x=Ax, A_i=None)
+        else:
+            s.update(q=q, l=l, u=u, Px=Px, Ax=Ax)
 
     def warm_start(self, x: Array, y: Array | None) -> None:
         if y is None:
@@ -164,13 +181,21 @@ class OsqpBackend:
 
     def solve(self) -> QpSolution:
         self.calls += 1
+        s = self._s()
         t0 = time.perf_counter()
-        res = self._s().solve(raise_error=False)
+        if self._ext is not None:
+            self._ext.solve()
+            info, sol = self._ext.info, self._ext.solution
+            xs, ys = sol.x, sol.y
+        else:
+            res = s.solve(raise_error=False)
+            info, xs, ys = res.info, res.x, res.y
         dt = time.perf_counter() - t0
-        status = status_from_backend(str(res.info.status), OSQP_STATUS)
-        x = None if res.x is None else np.array(res.x, dtype=float)
-        y = None if res.y is None else np.array(res.y, dtype=float)
-        return QpSolution(status, x, y, int(res.info.iter), str(res.info.status), dt)
+        raw = str(info.status)
+        status = status_from_backend(raw, OSQP_STATUS)
+        x = None if xs is None else np.array(xs, dtype=float)
+        y = None if ys is None else np.array(ys, dtype=float)
+        return QpSolution(status, x, y, int(info.iter), raw, dt)
 
 
 class QrqpBackend:
@@ -201,7 +226,7 @@ class QrqpBackend:
         self._q, self._l, self._u = q.copy(), l.copy(), u.copy()
 
     def update(self, q: Array, l: Array, u: Array, Px: Array, Ax: Array) -> None:
-        self._q, self._l, self._u = q, l, u
+        self._q, self._l, self._u = q.copy(), l.copy(), u.copy()
         self._P_up.data[:] = Px
         self._A.data[:] = Ax
 

@@ -64,9 +64,13 @@ class OffsetEstimator:
         The prediction model (its one-period map F and Jacobians are used).
     config
         Noise levels.
+    jit
+        Compile the model's one-period map to native code (as the MPC's QP Function).
     """
 
-    def __init__(self, model: PredictionModel, config: EstimatorConfig | None = None) -> None:
+    def __init__(
+        self, model: PredictionModel, config: EstimatorConfig | None = None, jit: bool = False
+    ) -> None:
         self.model = model
         self.config = c = config or EstimatorConfig()
         self.Q = np.diag(
@@ -82,7 +86,12 @@ class OffsetEstimator:
             np.zeros(NX), np.zeros((NX, NX), order="F"), np.zeros((NX, NU), order="F"),
             np.zeros((NX, ND), order="F"),
         ]
-        self._eval = bind_buffers(model.F_jac, self._in, self._out)
+        fun = model.F_jac
+        if jit:
+            from hea_opt.control.qp import compile_function
+
+            fun = compile_function(fun)
+        self._eval = bind_buffers(fun, self._in, self._out)
         self._Phi = np.eye(NZ)
         self.z = np.zeros(NZ)
         self.P = np.eye(NZ)

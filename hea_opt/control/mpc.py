@@ -143,7 +143,7 @@ class MpcBase:
 
         self.model = PredictionModel(params, self.dt, model_cfg)
         self.qp = CondensedQp(self.model, n, blocks, con_stride=con_stride, jit=jit)
-        self.estimator = OffsetEstimator(self.model, est_cfg)
+        self.estimator = OffsetEstimator(self.model, est_cfg, jit=jit)
         self.D = self.model.delay_steps
         self._slew_step = w.slew * self.dt
         k = np.arange(n + 1)
@@ -188,15 +188,31 @@ class MpcBase:
         sample: the reference's own p1/p2 when it carries them (a planner's commands
         already lead the lag and dead time), else p_eq shifted by the dead time.
         """
-        tau = 0.0 if ref.torque is None else ref.torque
-        e1, e2 = inverse_pressures(self.params, ref.angle, ref.stiffness, tau)
         w = self.weights
-        p_eq = np.clip(np.vstack([e1, e2]), w.p_min, w.p_max)
+        if ref.torque is None:
+            p_eq = self._inverse(ref.angle, ref.stiffness)
+        else:
+            p_eq = np.vstack(inverse_pressures(self.params, ref.angle, ref.stiffness,
+                                               ref.torque))
+        p_eq = np.minimum(np.maximum(p_eq, w.p_min), w.p_max)
         if ref.p1 is not None and ref.p2 is not None:
             u_ff = np.clip(np.vstack([ref.p1, ref.p2]), w.p_min, w.p_max)
         else:
             u_ff = p_eq[:, self._ilead]
         return p_eq, u_ff
+
+    def _inverse(self, angle: Array, stiffness: Array) -> Array:
+        """Eqs (5)-(6) with tau = 0, (NU, len) [Pa] (hea_opt.model.equilibrium.inverse_pressures
+        with the constants folded)."""
+        p = self.params
+        s1 = p.x01 + p.r * angle
+        s2 = p.x02 - p.r * angle
+        kr = stiffness / p.r**2
+        den = p.x01 + p.x02
+        out = np.empty((NU, angle.size))
+        out[0] = s1 * ((p.k1 + p.k2) * p.x02 - kr * s2) / (p.k1 * den * p.c1)
+        out[1] = s2 * ((p.k1 + p.k2) * p.x01 - kr * s1) / (p.k2 * den * p.c2)
+        return out
 
     def _reference_linearisation(
         self, ref: Trajectory, p_eq: Array, u_ff: Array

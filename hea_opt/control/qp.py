@@ -399,15 +399,16 @@ class CondensedQp:
         lo[self.rows_th_lo] = w.angle_min - y0[ci]
         hi[self.rows_th_hi] = w.angle_max - y0[ci]
         lo[self.rows_k] = w.k_floor - y0[ck]
+        # q, l, u, S and s0 are this object's buffers: valid until the next build
         return QpData(
             Px=Hf.ravel()[self._P_flat],
-            q=q.copy(),
+            q=q,
             Ax=A.ravel()[self._A_flat],
-            l=lo.copy(),
-            u=hi.copy(),
+            l=lo,
+            u=hi,
             x0=x0.copy(),
-            S=S.copy(),
-            s0=s0.copy(),
+            S=S,
+            s0=s0,
         )
 
     def inputs(self, z: Array) -> Array:

@@ -22,33 +22,73 @@ def register(sub: Any) -> None:
         help="run a controller in closed loop (simulated joint, emulator or rig)",
         description="Run a controller in closed loop against --driver sim or udp://HOST:PORT.",
     )
-    p.add_argument("--reference", required=True, metavar="TRAJ.csv",
-                   help="reference trajectory (the planner's CSV)")
-    p.add_argument("--controller", default="feedforward",
-                   choices=("mpc", "nmpc", "ltv", "feedforward"), help="default: feedforward")
-    p.add_argument("--driver", default="sim", metavar="sim|udp://HOST:PORT",
-                   help="default: sim (simulated time)")
+    p.add_argument(
+        "--reference",
+        required=True,
+        metavar="TRAJ.csv",
+        help="reference trajectory (the planner's CSV)",
+    )
+    p.add_argument(
+        "--controller",
+        default="feedforward",
+        choices=("mpc", "nmpc", "ltv", "feedforward"),
+        help="default: feedforward",
+    )
+    p.add_argument(
+        "--driver",
+        default="sim",
+        metavar="sim|udp://HOST:PORT",
+        help="default: sim (simulated time)",
+    )
     add_params_option(p)
-    p.add_argument("--plant-params", metavar="FILE", default=None,
-                   help="params TOML for the simulated plant (sim only); default: --params")
-    p.add_argument("--hysteresis", choices=("on", "off"), default="off",
-                   help="plant hysteresis (sim only); default off")
+    p.add_argument(
+        "--plant-params",
+        metavar="FILE",
+        default=None,
+        help="params TOML for the simulated plant (sim only); default: --params",
+    )
+    p.add_argument(
+        "--hysteresis",
+        choices=("on", "off"),
+        default="off",
+        help="plant hysteresis (sim only); default off",
+    )
     p.add_argument("--seed", default="0", help="plant noise seed (sim only)")
-    p.add_argument("--duration", metavar="S", default=None,
-                   help="run length [s]; default the reference's")
+    p.add_argument(
+        "--duration", metavar="S", default=None, help="run length [s]; default the reference's"
+    )
     p.add_argument("--rate", metavar="HZ", default="100", help="control rate [Hz]; default 100")
     p.add_argument("--horizon", metavar="N", default="50", help="MPC horizon [steps]; default 50")
-    p.add_argument("--safe-state", choices=("ramp", "hold", "vent"), default="ramp",
-                   help="safe state on stop, fault and lost link; default ramp")
-    p.add_argument("--ramp-kpa-s", metavar="KPA_S", default="200",
-                   help="ramp-down rate of the ramp safe state [kPa/s]; default 200")
-    p.add_argument("--slew-kpa-s", metavar="KPA_S", default="3000",
-                   help="command slew limit [kPa/s]; default 3000")
-    p.add_argument("--timeout-ms", metavar="MS", default="50",
-                   help="host timeout for a missing state reply [ms]; default 50")
-    p.add_argument("--rig-watchdog-ms", metavar="MS", default=None,
-                   help="rig-side watchdog sent in every command [ms]; default "
-                        "max(100, 3 control periods)")
+    p.add_argument(
+        "--safe-state",
+        choices=("ramp", "hold", "vent"),
+        default="ramp",
+        help="safe state on stop, fault and lost link; default ramp",
+    )
+    p.add_argument(
+        "--ramp-kpa-s",
+        metavar="KPA_S",
+        default="200",
+        help="ramp-down rate of the ramp safe state [kPa/s]; default 200",
+    )
+    p.add_argument(
+        "--slew-kpa-s",
+        metavar="KPA_S",
+        default="3000",
+        help="command slew limit [kPa/s]; default 3000",
+    )
+    p.add_argument(
+        "--timeout-ms",
+        metavar="MS",
+        default="50",
+        help="host timeout for a missing state reply [ms]; default 50",
+    )
+    p.add_argument(
+        "--rig-watchdog-ms",
+        metavar="MS",
+        default=None,
+        help="rig-side watchdog sent in every command [ms]; default max(100, 3 control periods)",
+    )
     p.add_argument("--log", metavar="RUN.csv", default=None, help="per-cycle CSV log")
     p.add_argument("--plot", metavar="RUN.png", default=None, help="write the run figure")
     p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
@@ -69,16 +109,41 @@ def _positive(field: str, raw: str) -> float:
     return x
 
 
-def build_driver(args: argparse.Namespace, params: Any, rate: float) -> Any:
-    """The driver and its safety config from the CLI options."""
+def start_pressures(params: Any, reference: Any) -> tuple[float, float]:
+    """Where a simulated run starts: settled at the reference's first feedforward [Pa].
+
+    The reference's own pressures when it carries them, else eqs (5)-(6) for its
+    first sample; clipped to the bounds.
+    """
+    if reference.p1 is not None and reference.p2 is not None:
+        p1, p2 = float(reference.p1[0]), float(reference.p2[0])
+    else:
+        from hea_opt.model.equilibrium import inverse_pressures
+
+        tau = 0.0 if reference.torque is None else float(reference.torque[0])
+        a, b = inverse_pressures(
+            params, float(reference.angle[0]), float(reference.stiffness[0]), tau
+        )
+        p1, p2 = float(a), float(b)
+    clip = lambda x: min(max(x, params.p_min), params.p_max)  # noqa: E731
+    return clip(p1), clip(p2)
+
+
+def build_driver(args: argparse.Namespace, params: Any, rate: float, reference: Any = None) -> Any:
+    """The driver and its safety config from the CLI options.
+
+    With ``--driver sim`` and a reference, the simulated joint starts settled at the
+    reference's first feedforward pressures, as an operator would pre-pressurise the rig.
+    """
     from hea_opt.rig.safety import SafetyConfig
 
     timeout = _positive("timeout-ms", args.timeout_ms) / 1e3
     if args.rig_watchdog_ms is None:
         wd = max(100, int(math.ceil(3e3 / rate)))
         if wd > 1000:
-            raise InvalidInputError("rate", f"{rate} Hz is too slow for the rig watchdog "
-                                    "(at most 1000 ms; use >= 3 Hz)")
+            raise InvalidInputError(
+                "rate", f"{rate} Hz is too slow for the rig watchdog (at most 1000 ms; use >= 3 Hz)"
+            )
     else:
         wd = _int("rig-watchdog-ms", args.rig_watchdog_ms, 5, 1000)
     safety = SafetyConfig.from_params(
@@ -100,7 +165,10 @@ def build_driver(args: argparse.Namespace, params: Any, rate: float) -> Any:
             plant_params, cfg = params, PlantConfig()
         cfg = cfg.with_hysteresis(args.hysteresis == "on")
         seed = _int("seed", args.seed, 0, 2**31 - 1)
-        return SimDriver(plant_params, plant_config=cfg, seed=seed, safety=safety)
+        p0 = None if reference is None else start_pressures(params, reference)
+        return SimDriver(
+            plant_params, plant_config=cfg, seed=seed, safety=safety, initial_pressures=p0
+        )
     if args.plant_params is not None:
         raise InvalidInputError("plant-params", "only with --driver sim")
     if args.hysteresis == "on":
@@ -133,7 +201,7 @@ def run(args: argparse.Namespace) -> int:
         raise InvalidInputError("log", f"folder does not exist: {Path(args.log).parent}")
     if args.plot is not None and not Path(args.plot).parent.exists():
         raise InvalidInputError("plot", f"folder does not exist: {Path(args.plot).parent}")
-    driver = build_driver(args, params, rate)
+    driver = build_driver(args, params, rate, reference)
     controller = make_controller(args.controller, params, rate_hz=rate, horizon=horizon)
 
     previous = signal.signal(signal.SIGTERM, _on_sigterm)
@@ -141,8 +209,15 @@ def run(args: argparse.Namespace) -> int:
     try:
         with driver:
             try:
-                result = run_closed_loop(driver, controller, reference, rate_hz=rate,
-                                         duration=duration, horizon=horizon, log_path=args.log)
+                result = run_closed_loop(
+                    driver,
+                    controller,
+                    reference,
+                    rate_hz=rate,
+                    duration=duration,
+                    horizon=horizon,
+                    log_path=args.log,
+                )
             except (RigFault, KeyboardInterrupt) as exc:
                 result = getattr(exc, "run_result", None)
                 raise

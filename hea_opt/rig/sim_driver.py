@@ -40,6 +40,9 @@ class SimDriver(Driver):
         Default: :meth:`SafetyConfig.from_params` of ``params``.
     plant
         An already built plant (anything with the Plant API); overrides the above.
+    initial_pressures
+        Pressures [Pa] the joint has settled at when the driver is configured (an
+        operator pre-pressurising the rig before a run). Default: 0 kPa, at rest.
     """
 
     kind = "sim"
@@ -54,6 +57,7 @@ class SimDriver(Driver):
         clock: Clock | None = None,
         safety: SafetyConfig | None = None,
         plant: Any = None,
+        initial_pressures: tuple[float, float] | None = None,
     ) -> None:
         super().__init__(safety or SafetyConfig.from_params(params), clock or FakeClock())
         self.params = params
@@ -61,6 +65,15 @@ class SimDriver(Driver):
         self.seed = seed
         self.external_torque = external_torque
         self.plant = plant
+        if initial_pressures is None:
+            self._p0 = (0.0, 0.0)
+        else:
+            self._p0 = check_outgoing(
+                float(initial_pressures[0]),
+                float(initial_pressures[1]),
+                self.safety.p_min,
+                self.safety.p_max,
+            )
         self._cmd = (0.0, 0.0)
         self._self_ramp = False
         self._t0 = 0.0
@@ -80,8 +93,8 @@ class SimDriver(Driver):
             self.plant = Plant(
                 self.params, config=cfg, seed=self.seed, external_torque=self.external_torque
             )
-        self.plant.reset(theta=None, p1=0.0, p2=0.0)
-        self._cmd = (0.0, 0.0)  # like the rig: 0 kPa before the first command
+        self.plant.reset(theta=None, p1=self._p0[0], p2=self._p0[1])
+        self._cmd = self._p0  # like the rig: what it applied before the first command
         self._t0 = self.clock.now() - float(self.plant.t)
 
     def _close(self) -> None:

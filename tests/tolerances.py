@@ -37,6 +37,24 @@ TOL = {
     "sim_step_miss_deg": 0.5,
     # calibration on synthetic plant data vs the generating parameters, relative
     "sim_calib_rel": 0.01,
+    # push test: the arm's angle at the hold vs the probe's target, relative: the contact is a
+    # 20 N m/rad spring, so the arm stops short by K / (K + k_c) = 0.3 / 20.3 = 1.5 % at most
+    "sim_push_angle_rel": 0.02,
+    # step test with the default hysteresis, miss at 90 deg [deg]: Fig. 7 shows about 5 deg
+    # (3-5 deg over the range); the band says the PI sizing still lands in Fig. 7's range
+    # with a factor of about 1.6 either way, not that it matches a closed form (tested apart)
+    "sim_hyst_miss_90_deg": (2.0, 8.0),
+    # plant branch gap of the PI loop vs eq (2)'s closed form, relative: both settle 4 s
+    # (40+ regulator lags, 20+ arm time constants); measured 2e-11
+    "sim_hyst_gap_rel": 1e-6,
+    # pressure-dependent lag: first sample at or above a fraction of the step vs the exact
+    # ODE time [steps]: sampling makes it up to one step late and the exact-increment update
+    # takes tau(p) at the start of each step (slightly early); measured -0.34..+0.63 steps
+    "sim_lag_time_steps": 1.0,
+    # oscillation period from zero crossings sampled at 1 ms, relative: each crossing is up to
+    # one dt late, over about 15 periods of 0.19 s (1e-3 / 2.8 s = 3.6e-4), plus RK4's phase
+    # error ((w h)^4 / 120 = 1e-8)
+    "sim_period_rel": 1e-3,
     # --- planner (tests/test_planner_*.py) ---
     # open-loop replay of a plan through the plant (no hysteresis, no mismatch) [deg RMS]
     # (issue 4 asks 0.5 deg)
@@ -73,4 +91,7 @@ TOL = {
     "rig_pressure_track_pa": 5e3,
     # rig selftest/contract: "vented" / "at rest" means below this [Pa]
     "rig_vented_pa": 10e3,
+    # qrqp (active set, exact) vs OSQP at eps 1e-7 on the same condensed QP [Pa]; the QP's
+    # condition (about 1e5) times eps in bar bounds it near 1 kPa, measured 6 Pa
+    "mpc_qp_backends_pa": 100.0,
 }

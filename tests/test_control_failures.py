@@ -255,3 +255,31 @@ def test_any_failure_pattern_gives_finite_bounded_commands(
     check_commands(outs)
     for i, o in enumerate(outs):
         assert o.fallback == (i + 1 in fails)
+
+
+_SHARED: dict[str, LtvMpc] = {}
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    angle=st.floats(-100.0, 100.0),
+    k=st.floats(0.0, 0.9),
+    th_meas=st.floats(-120.0, 120.0),
+    p1=st.floats(0.0, 4e5),
+    p2=st.floats(0.0, 4e5),
+    steps=st.integers(1, 4),
+)
+def test_any_valid_input_gives_finite_bounded_commands(
+    angle: float, k: float, th_meas: float, p1: float, p2: float, steps: int
+) -> None:
+    """Totality over the valid input ranges, including infeasible targets (beyond the
+    envelope, K above what 0 kPa gives) and measurements outside the bounds."""
+    ctrl = _SHARED.setdefault("ltv", make())
+    ctrl.reset()
+    t = np.arange(0.0, 1.0, DT)
+    ref = Trajectory(t, np.full(t.size, math.radians(angle)), np.full(t.size, k))
+    outs = []
+    for i in range(steps):
+        s = JointState(t=i * DT, angle=math.radians(th_meas), p1=p1, p2=p2)
+        outs.append(ctrl.step(s, ref.window(i * DT, N, DT)))
+    check_commands(outs)

@@ -39,8 +39,8 @@ def test_linear_fit_recovers_k_with_r2() -> None:
 def test_exact_linear_data_has_r2_one() -> None:
     d = np.linspace(0.001, 0.1, 20)
     fit = fit_spring(d, 1100.0 * d, order=1)
-    assert fit.coeffs[0] == pytest.approx(1100.0, rel=1e-12)
-    assert fit.r2 == pytest.approx(1.0, abs=1e-12)
+    assert fit.coeffs[0] == pytest.approx(1100.0, rel=TOL["closed_form_rel"])
+    assert fit.r2 == pytest.approx(1.0, abs=TOL["closed_form_rel"])
 
 
 def test_third_order_fit_recovers_the_cubic_and_beats_the_linear_one() -> None:
@@ -154,4 +154,4 @@ def test_base_file_plant_table_is_kept(tmp_path: Path) -> None:
                  str(base), "--out", str(out)]) == 0
     _, cfg = load_plant_config(out)
     assert cfg.regulator.dead_time == 0.04
-    assert cfg.spring.force_poly == pytest.approx(CUBIC, rel=1e-6)
+    assert cfg.spring.force_poly == pytest.approx(CUBIC, rel=TOL["sim_calib_noiseless_rel"])

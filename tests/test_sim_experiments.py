@@ -30,15 +30,19 @@ def test_push_test_stiffness_is_the_command(k_cmd: float) -> None:
     for row in res.rows:
         # eq (7) on the simulated load cells gives K* = the command (issue: within 3 %)
         assert row.stiffness_mean == pytest.approx(k_cmd, rel=TOL["sim_push_rel"])
-        # and the paper's measured K_j, also within 3 %
-        assert row.stiffness_mean == pytest.approx(TABLE_II[k_cmd][int(row.push_deg)][1],
-                                                   rel=TOL["sim_push_rel"] + 0.02)
         # F' = K theta / r for the angle the arm reached
         f_expected = k_cmd * math.radians(row.angle_deg_mean) / P.r
         assert row.force_n_mean == pytest.approx(f_expected, rel=TOL["sim_push_rel"])
-        # the probe brings the arm to the push angle (within 2 %: contact compliance)
-        assert row.angle_deg_mean == pytest.approx(row.push_deg, rel=0.02)
+        # the probe brings the arm to the push angle (short by the contact compliance)
+        assert row.angle_deg_mean == pytest.approx(row.push_deg, rel=TOL["sim_push_angle_rel"])
         assert row.stiffness_sd < 0.01 * k_cmd
+    # and Table II's measured K_j, within 3 % (issue 3), on the row mean over the three push
+    # angles: the paper's single entries scatter by their own measurement error (0.103 at
+    # 5 deg is 3 % off its 0.1 command) and eq (7) here carries half an encoder count over
+    # the push angle (0.45 % at 5 deg), so one entry cannot carry a 3 % comparison alone.
+    paper_mean = sum(k for _, k in TABLE_II[k_cmd].values()) / len(TABLE_II[k_cmd])
+    sim_mean = sum(r.stiffness_mean for r in res.rows) / len(res.rows)
+    assert sim_mean == pytest.approx(paper_mean, rel=TOL["sim_push_rel"])
 
 
 def test_push_test_measures_the_plants_stiffness_under_mismatch() -> None:
@@ -60,14 +64,17 @@ def _pi_lag(delta: float, cfg: PlantConfig) -> float:
 
 
 def _expected_miss_deg(angle_deg: float, k: float, cfg: PlantConfig, hyst: bool) -> float:
-    """|measured - command| from eq (2): each channel stops a dead-band short and, with
-    hysteresis, its elongation lags by the PI closed form; both effects pull toward 0."""
+    """|measured - command| from eq (2). Each channel's step is far larger than the
+    dead-band, so the regulator accepts it and follows it to the end (no dead-band offset);
+    with hysteresis each elongation lags by the PI closed form of the full swing, both
+    pulling toward 0."""
     a1, a2 = (float(x) for x in inverse_pressures(P, math.radians(angle_deg), k))
     z1, z2 = (float(x) for x in inverse_pressures(P, 0.0, k))
     db = cfg.regulator.deadband
-    lag = 2 * db
+    assert abs(a1 - z1) > db and abs(a2 - z2) > db
+    lag = 0.0
     if hyst:
-        lag += _pi_lag(abs(a1 - z1) - db, cfg) + _pi_lag(abs(a2 - z2) - db, cfg)
+        lag += _pi_lag(abs(a1 - z1), cfg) + _pi_lag(abs(a2 - z2), cfg)
     return math.degrees(P.c1 * lag / (2 * P.r))
 
 
@@ -102,7 +109,8 @@ def test_step_test_with_hysteresis_misses_a_few_degrees_growing_with_angle() -> 
     # symmetric (P1(th) = P2(-th)) and growing with the angle, a few degrees at 90 as Fig. 7
     assert misses[:3][::-1] == pytest.approx(misses[3:], abs=res_deg)
     assert misses[3] < misses[4] < misses[5]
-    assert 2.0 <= misses[5] <= 8.0
+    lo, hi = TOL["sim_hyst_miss_90_deg"]
+    assert lo <= misses[5] <= hi
 
 
 def test_step_test_refuses_unreachable_angles_naming_the_index() -> None:
@@ -119,5 +127,28 @@ def test_open_loop_simulation_settles_at_the_forward_map() -> None:
     res = simulate(P, 200e3, 100e3, 3.0, config=cfg)
     th, _ = forward(P, 200e3, 100e3)
     assert res.t[0] == 0.0 and res.t[-1] == pytest.approx(3.0)
-    assert res.theta[-1] == pytest.approx(float(th), abs=1e-4)
-    assert res.p1[-1] == pytest.approx(200e3, rel=1e-6)
+    assert res.theta[-1] == pytest.approx(float(th), abs=TOL["sim_static_abs"])
+    assert res.p1[-1] == pytest.approx(200e3, rel=TOL["sim_regulator_rel"])
+
+
+@pytest.mark.parametrize("angle", [30.0, -60.0, 90.0])
+def test_realistic_deadband_reaches_the_command_and_comes_back(angle: float) -> None:
+    """F4: a 20 kPa dead-band (RegulatorConfig.realistic) must not stop every step 20 kPa
+    short: the steps here are tens of kPa, larger than the band, so the valve accepts them
+    and the arm lands on the command and returns to 0 (before: 30 deg measured 12.56 deg and
+    never moved back)."""
+    from hea_opt.sim import RegulatorConfig
+
+    cfg = PlantConfig(regulator=RegulatorConfig.realistic())
+    res_deg = math.degrees(cfg.sensor.resolution)
+    res = step_test(0.1, [angle], trials=2, hysteresis=False, config=cfg)
+    row = res.rows[0]
+    assert row.measured_deg_mean == pytest.approx(angle, abs=res_deg)
+    assert row.return_deg_mean == pytest.approx(0.0, abs=res_deg)
+
+
+def test_simulate_refuses_a_duration_shorter_than_one_step() -> None:
+    with pytest.raises(InvalidInputError) as err:
+        simulate(P, 100e3, 100e3, 1e-5)
+    assert err.value.field == "duration"
+    assert simulate(P, 100e3, 100e3, 1e-3).t.size == 2

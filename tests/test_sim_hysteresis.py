@@ -10,6 +10,7 @@ import pytest
 from hea_opt.model.params import PRESETS
 from hea_opt.sim import HysteresisConfig, Plant, PlantConfig
 from hea_opt.sim.hysteresis import PrandtlIshlinskii
+from tests.tolerances import TOL
 
 P = PRESETS["paper"]
 
@@ -81,5 +82,5 @@ def test_plant_static_angle_depends_on_the_approach_direction() -> None:
     th_rise = settle_from(p_mid - swing)
     th_fall = settle_from(p_mid + swing)
     expected = P.k1 * P.c1 * hc.loop_width / ((P.k1 + P.k2) * P.r)
-    assert th_fall - th_rise == pytest.approx(expected, rel=1e-3)
+    assert th_fall - th_rise == pytest.approx(expected, rel=TOL["sim_hyst_gap_rel"])
     assert math.degrees(expected) > 1.0  # a visible effect at the default width

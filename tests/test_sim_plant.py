@@ -139,8 +139,11 @@ def _run_forced(dt: float, duration: float = 0.5) -> float:
 
 
 def test_integrator_is_fourth_order() -> None:
-    ref = _run_forced(1.25e-4)
-    errs = [abs(_run_forced(dt) - ref) for dt in (4e-3, 2e-3, 1e-3)]
+    # dt where one RK4 step per dt is within the safe |lambda| h <= 0.5 (186 rad/s at 0 Pa)
+    for dt in (2e-3, 1e-3, 5e-4):
+        assert Plant(P, PlantConfig(dt=dt)).substeps == 1
+    ref = _run_forced(6.25e-5)
+    errs = [abs(_run_forced(dt) - ref) for dt in (2e-3, 1e-3, 5e-4)]
     orders = [math.log2(errs[i] / errs[i + 1]) for i in range(2)]
     for order in orders:
         assert order == pytest.approx(4.0, abs=TOL["sim_order_abs"])
@@ -256,10 +259,13 @@ def test_hard_stop_holds_the_arm() -> None:
     ),
     st.booleans(),
 )
-def test_any_finite_commands_keep_the_state_finite(cmds: list[tuple[float, float]],
-                                                   hyst: bool) -> None:
-    """Total over finite input, including out-of-range and K* <= 0 (slack) pressures."""
-    cfg = PlantConfig().with_hysteresis(hyst)
+def test_any_finite_commands_keep_the_physics(cmds: list[tuple[float, float]],
+                                              hyst: bool) -> None:
+    """Total over finite input, including out-of-range and K* <= 0 (slack) pressures, and
+    physical: wires only pull (T >= 0), the load cells carry the spring torque
+    (r (T2 - T1) = spring torque), a slack joint (K* <= 0) has no spring torque and no
+    tension, and the spring never pushes the arm away from th* (no anti-spring)."""
+    cfg = _quiet().with_hysteresis(hyst)
     plant = Plant(P, cfg, seed=1)
     plant.reset(None, 100e3, 100e3)
     for a, b in cmds:
@@ -270,7 +276,146 @@ def test_any_finite_commands_keep_the_state_finite(cmds: list[tuple[float, float
         assert all(math.isfinite(v) for v in values)
         assert 0.0 <= plant.p1 <= cfg.regulator.p_hw_max
         assert abs(plant.theta) <= cfg.joint.theta_limit
-        assert s.f1 >= 0.0 or cfg.sensor.force_noise_sd > 0
+        assert abs(s.angle) <= cfg.joint.theta_limit
+        assert s.f1 >= 0.0 and s.f2 >= 0.0
+        tau = plant.spring_torque()
+        assert P.r * (s.f2 - s.f1) == pytest.approx(tau, abs=1e-12)
+        assert tau * (plant.theta - plant.theta_star) <= 0.0
+        if plant.stiffness <= 0.0:
+            assert s.f1 == 0.0 and s.f2 == 0.0 and tau == 0.0
+
+
+def test_slack_wires_are_not_an_anti_spring() -> None:
+    """F1: at P1 = P2 = 300 kPa, K* = -0.37 < 0: both wires slack. From rest at 1 deg the
+    arm stays there (no spring torque, nothing else acts), the load cells read 0; before, it
+    flew to the 120 deg stop in 60 ms with 20 N on one wire."""
+    th0 = math.radians(1.0)
+    _, k = forward(P, 300e3, 300e3)
+    assert float(k) < 0.0
+    plant = Plant(P, _quiet())
+    plant.reset(th0, 300e3, 300e3)
+    assert plant.slack and plant.effective_stiffness == 0.0
+    plant.advance(300e3, 300e3, 1.0)
+    assert plant.theta == th0 and plant.omega == 0.0
+    assert plant.tensions() == (0.0, 0.0)
+    assert plant.spring_torque() == 0.0
+    # a push on a slack joint meets only damping: J w' = -tau - b w, w -> -tau / b
+    tau = 1e-4
+    plant = Plant(P, _quiet(), external_torque=lambda t: tau)
+    plant.reset(th0, 300e3, 300e3)
+    plant.advance(300e3, 300e3, 0.05)
+    J, b = plant.config.joint.total_inertia, plant.config.joint.damping
+    t = plant.t
+    w_exact = -tau / b * (1.0 - math.exp(-b * t / J))
+    assert plant.omega == pytest.approx(w_exact, rel=1e-9)
+
+
+def test_venting_into_slack_from_one_degree_does_not_run_to_the_stop() -> None:
+    """The CLI case `simulate --p1 300 --p2 300 --theta0 1`: the regulators rise from 0, the
+    spring (K* > 0 on the way) pulls the arm toward th* = 0, then the wires go slack and the
+    arm coasts, damped; it never gets beyond where it started, and ends with no tension."""
+    from hea_opt.sim.experiments import simulate
+
+    res = simulate(P, 300e3, 300e3, 1.0, config=_quiet(), theta0=math.radians(1.0))
+    assert np.max(np.abs(res.theta)) <= math.radians(1.0)
+    assert res.f1[-1] == 0.0 and res.f2[-1] == 0.0
+
+
+def test_one_slack_wire_only_the_other_pulls() -> None:
+    """`--p1 5000 --p2 0`: the command is clamped to the 0.9 MPa hardware ceiling, actuator 1
+    is longer than its wire (slack, T1 = 0) and actuator 2 pulls the arm to the +120 deg
+    stop; th* is the forward map of the *applied* pressure (eq (2)), beyond the stop."""
+    cfg = _quiet()
+    plant = Plant(P, cfg)
+    plant.reset(0.0, 0.0, 0.0)
+    plant.advance(5000e3, 0.0, 8.0)  # 25 lags of 0.31 s at 0.9 MPa
+    assert plant.p1 == pytest.approx(cfg.regulator.p_hw_max, rel=TOL["sim_regulator_rel"])
+    th_star, _ = forward(P, plant.p1, 0.0)
+    assert plant.theta_star == pytest.approx(float(th_star), rel=TOL["closed_form_rel"])
+    assert plant.theta == cfg.joint.theta_limit
+    t1, t2 = plant.tensions()
+    assert t1 == 0.0 and t2 > 0.0
+    assert P.r * t2 == pytest.approx(plant.spring_torque(), rel=1e-12)
+
+
+def test_coarse_dt_is_sub_stepped_and_matches_the_closed_form() -> None:
+    """F2: at 0 Pa (0.794 Nm/rad, 186 rad/s) one RK4 step of 20 ms is unstable
+    (w dt = 3.7 > 2.8); the plant splits each dt into sub-steps with |lambda| h <= 0.5 and
+    follows the damped oscillator's closed form."""
+    cfg = PlantConfig(dt=0.02).with_sensor(pressure_noise_sd=0.0, force_noise_sd=0.0)
+    plant = Plant(P, cfg)
+    J, b = cfg.joint.total_inertia, cfg.joint.damping
+    k = (P.k1 + P.k2) * P.r**2
+    wn = math.sqrt(k / J)
+    assert plant.substeps == math.ceil(wn * 0.02 / 0.5) == 8
+    th0 = math.radians(10.0)
+    plant.reset(th0, 0.0, 0.0)
+    plant.advance(0.0, 0.0, 0.5)
+    zeta = b / (2 * math.sqrt(k * J))
+    wd = wn * math.sqrt(1 - zeta**2)
+    t = plant.t
+    exact = th0 * math.exp(-zeta * wn * t) * (math.cos(wd * t) + zeta * wn / wd * math.sin(wd * t))
+    # RK4's phase error is (w h)^5 / 120 per sub-step: over n sub-steps the angle is off by
+    # at most the envelope times that phase (0.036 rad here); unstable before (|R| = 4.6)
+    h = 0.02 / plant.substeps
+    envelope = th0 * math.exp(-zeta * wn * t)
+    phase = (t / h) * (wn * h) ** 5 / 120
+    assert plant.theta == pytest.approx(exact, abs=1.1 * envelope * phase)
+    # the default needs no sub-steps (speed), the probe's 20 N m/rad contact needs 2 at 1 ms
+    plant = Plant(P)
+    assert plant.substeps == 1
+    from hea_opt.sim import Probe
+
+    plant.set_probe(Probe(start=0.0, target=0.1, t0=0.0))
+    assert plant.substeps == 2
+    plant.set_probe(None)
+    assert plant.substeps == 1
+
+
+def test_a_dt_too_coarse_even_for_sub_steps_is_refused_naming_dt() -> None:
+    cfg = PlantConfig(dt=0.02).with_joint(inertia=1e-12)
+    with pytest.raises(InvalidInputError) as err:
+        Plant(P, cfg)
+    assert err.value.field == "plant.dt"
+    Plant(P, PlantConfig())  # the default is accepted
+
+
+def test_encoder_reads_the_stop_not_past_it() -> None:
+    """F6: 120 deg is 2666.67 counts at 0.045 deg; rounding gave 120.015 deg."""
+    lim = PlantConfig().joint.theta_limit
+    plant = Plant(P, _quiet(), external_torque=lambda t: -5.0)
+    plant.reset(0.0, 0.0, 0.0)
+    plant.advance(0.0, 0.0, 0.5)
+    assert plant.theta == lim
+    assert plant.read().angle == lim
+    plant = Plant(P, _quiet(), external_torque=lambda t: 5.0)
+    plant.reset(0.0, 0.0, 0.0)
+    plant.advance(0.0, 0.0, 0.5)
+    assert plant.read().angle == -lim
+
+
+@pytest.mark.parametrize(
+    "bad", ["1", None, 1 + 0j, np.array([1.0]), np.zeros(()), True, False, [1.0], b"1"]
+)
+@pytest.mark.parametrize("first", [True, False])
+def test_step_refuses_non_numbers_naming_the_command(bad: object, first: bool) -> None:
+    """B3: str, None, complex, arrays, bool -> InvalidInputError naming p1_cmd / p2_cmd."""
+    plant = Plant(P)
+    plant.reset(None, 1e5, 1e5)
+    before = (plant.theta, plant.p1, plant.p2, plant.t)
+    args = (bad, 1e5) if first else (1e5, bad)
+    for call in (lambda: plant.step(*args), lambda: plant.advance(*args, 0.01)):
+        with pytest.raises(InvalidInputError) as err:
+            call()
+        assert err.value.field == ("p1_cmd" if first else "p2_cmd")
+    assert (plant.theta, plant.p1, plant.p2, plant.t) == before
+
+
+def test_step_accepts_ints_and_numpy_floats() -> None:
+    a, b = Plant(P), Plant(P)
+    a.step(100000, np.float64(5e4))
+    b.step(1e5, 5e4)
+    assert (a.theta, a.p1, a.p2) == (b.theta, b.p1, b.p2)
 
 
 @given(st.sampled_from([math.nan, math.inf, -math.inf]), st.booleans())
@@ -310,4 +455,4 @@ def test_payload_gravity_statics_and_frequency() -> None:
         prev = cur
     period = (crossings[-1] - crossings[0]) / (len(crossings) - 1)
     w = math.sqrt((0.2 + G * math.cos(th)) / (cfg.joint.inertia + m * rp**2))
-    assert period == pytest.approx(2 * math.pi / w, rel=2e-3)
+    assert period == pytest.approx(2 * math.pi / w, rel=TOL["sim_period_rel"])

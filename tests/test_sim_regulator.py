@@ -55,7 +55,7 @@ def test_time_constant_rises_with_pressure() -> None:
     for frac in (0.3, 0.632, 0.9):
         t_exact = -(tau0 + a * P) * math.log(1 - frac) - a * frac * P
         t_sim = DT * (int(np.argmax(out >= frac * P)) + 1)
-        assert t_sim == pytest.approx(t_exact, abs=3 * DT)
+        assert t_sim == pytest.approx(t_exact, abs=TOL["sim_lag_time_steps"] * DT)
     # and it is slower than the constant-lag channel at tau0
     fast = _response(RegulatorConfig.ideal(0.0, tau0), P, 2000)
     assert np.argmax(out >= 0.632 * P) > np.argmax(fast >= 0.632 * P)
@@ -71,12 +71,32 @@ def test_fill_and_exhaust_rates_are_limited() -> None:
     assert np.min(np.diff(np.r_[300e3, down])) == pytest.approx(-2e6 * DT, rel=1e-12)
 
 
-def test_deadband_holds_small_changes_and_bounds_the_error() -> None:
-    cfg = RegulatorConfig(dead_time=0.0, tau=0.04, tau_per_pa=0.0, deadband=5e3)
+def test_deadband_ignores_small_changes_and_follows_large_ones_to_the_end() -> None:
+    """F4: a dead-band on the setpoint, not a bias: a change within it is ignored, a larger
+    step is followed exactly as the first-order closed form, all the way to the command."""
+    db, tau = 5e3, 0.04
+    cfg = RegulatorConfig(dead_time=0.0, tau=tau, tau_per_pa=0.0, deadband=db,
+                          fill_rate=math.inf, exhaust_rate=math.inf)
     held = _response(cfg, 104e3, 300, p0=100e3)
     assert np.all(held == 100e3)
     moved = _response(cfg, 150e3, 2000, p0=100e3)
-    assert 0.0 < 150e3 - moved[-1] <= 5e3
+    t = DT * np.arange(1, 2001)
+    np.testing.assert_allclose(moved, 150e3 - 50e3 * np.exp(-t / tau),
+                               rtol=TOL["sim_regulator_rel"])
+
+
+def test_deadband_return_moves_larger_than_the_band_happen() -> None:
+    """Before: after a step the output rested one band short and a return move smaller
+    than the band was never made. Now: up 50 kPa (accepted, reached), back down by 8 kPa
+    (> 5 kPa band: accepted, reached), then 3 kPa more (within the band: ignored)."""
+    ch = RegulatorChannel(RegulatorConfig(dead_time=0.0, tau=0.04, tau_per_pa=0.0,
+                                          deadband=5e3), DT)
+    ch.reset(100e3)
+    for cmd, expect in ((150e3, 150e3), (142e3, 142e3), (139e3, 142e3)):
+        for _ in range(2000):
+            ch.step(cmd)
+        assert ch.setpoint == expect
+        assert ch.p == pytest.approx(expect, rel=TOL["sim_regulator_rel"])
 
 
 def test_commands_are_clamped_to_the_hardware_range() -> None:

@@ -55,6 +55,12 @@ TOL = {
     # one dt late, over about 15 periods of 0.19 s (1e-3 / 2.8 s = 3.6e-4), plus RK4's phase
     # error ((w h)^4 / 120 = 1e-8)
     "sim_period_rel": 1e-3,
+    # open-loop run settled for 2 s vs eq (2) [deg]: the arm's transient decays as
+    # exp(-b t / (2 J)) = 2e-6 of a 24.5 deg step after 2 s (5e-5 deg)
+    "sim_settle_2s_deg": 2e-4,
+    # cubic spring fit of noise-free data read back through CSV and TOML, relative: the CSV's
+    # 9 significant digits (1e-9), amplified by the cubic least squares' conditioning
+    "sim_calib_noiseless_rel": 1e-6,
     # --- planner (tests/test_planner_*.py) ---
     # open-loop replay of a plan through the plant (no hysteresis, no mismatch) [deg RMS]
     # (issue 4 asks 0.5 deg)

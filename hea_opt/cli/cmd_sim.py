@@ -30,8 +30,19 @@ def register(sub: Any) -> None:
     s.add_argument("--json", action="store_true", help="one JSON object on stdout")
     s.set_defaults(func=cmd_simulate)
 
-    p = sub.add_parser("push-test", help="the paper's push test (Table II) on the plant")
-    p.add_argument("--stiffness", required=True, metavar="K[,K...]", help="command [Nm/rad]")
+    p = sub.add_parser(
+        "push-test",
+        help="the paper's push test (Table II) on the plant",
+        description="The paper's push test (Table II) on the plant. --json prints one "
+        'object {"stiffness_cmd", "p1_kpa", "p2_kpa", "rows": [...]} for one --stiffness, '
+        'and {"results": [that object per stiffness, in order]} for several.',
+    )
+    p.add_argument(
+        "--stiffness",
+        required=True,
+        metavar="K[,K...]",
+        help='command [Nm/rad]; several give --json {"results": [...]}',
+    )
     p.add_argument("--push-deg", default="5,10,15", metavar="LIST", help="push angles [deg]")
     p.add_argument("--trials", default="5", metavar="N")
     _plant_options(p)
@@ -115,7 +126,7 @@ def _save(fig: Any, path: str) -> None:
 
 # simulate -----------------------------------------------------------------------
 def cmd_simulate(args: argparse.Namespace) -> int:
-    from hea_opt.model.equilibrium import forward
+    from hea_opt.sim import Plant
     from hea_opt.sim.experiments import simulate
 
     params, label = params_from_args(args)
@@ -128,7 +139,10 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     if args.log is not None:
         _writable("log", args.log)
     res = simulate(plant_params, p1, p2, duration, config=cfg, seed=seed, theta0=theta0)
-    th_star, k_star = (float(x) for x in forward(plant_params, p1, p2))
+    # the plant's own equilibrium under its force law at the applied (clamped) pressures
+    settled = Plant(plant_params, cfg, seed=seed)
+    settled.reset(None, p1, p2)
+    th_star, k_star = settled.theta_star, settled.stiffness
     if args.log is not None:
         res.to_csv(args.log)
     if args.plot is not None:
@@ -138,12 +152,15 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     summary = {
         "p1_kpa": p1 / 1e3,
         "p2_kpa": p2 / 1e3,
+        "applied_p1_kpa": settled.p1 / 1e3,
+        "applied_p2_kpa": settled.p2 / 1e3,
         "duration_s": float(res.t[-1]),
         "steps": int(res.t.size - 1),
         "final_angle_deg": math.degrees(float(res.theta[-1])),
         "final_encoder_deg": math.degrees(float(res.angle[-1])),
         "equilibrium_angle_deg": math.degrees(th_star),
         "stiffness_nm_per_rad": k_star,
+        "effective_stiffness_nm_per_rad": settled.effective_stiffness,
         "final_p1_kpa": float(res.p1[-1]) / 1e3,
         "final_p2_kpa": float(res.p2[-1]) / 1e3,
         "final_f1_n": float(res.f1[-1]),
@@ -157,11 +174,15 @@ def cmd_simulate(args: argparse.Namespace) -> int:
             f"simulated {summary['duration_s']:g} s at dt = {cfg.dt * 1e3:g} ms "
             f"(params {args.plant_params or label})"
         )
-        print(f"commands      p1 = {p1 / 1e3:.1f} kPa, p2 = {p2 / 1e3:.1f} kPa")
+        print(
+            f"commands      p1 = {p1 / 1e3:.1f} kPa, p2 = {p2 / 1e3:.1f} kPa (applied "
+            f"{summary['applied_p1_kpa']:.1f} / {summary['applied_p2_kpa']:.1f} kPa)"
+        )
+        slack = "  (K* <= 0: wires slack, no restoring spring)" if settled.slack else ""
         print(
             f"final angle   {summary['final_angle_deg']:.3f} deg (encoder "
-            f"{summary['final_encoder_deg']:.3f}); model th* = "
-            f"{summary['equilibrium_angle_deg']:.3f} deg, K* = {k_star:.4f} Nm/rad"
+            f"{summary['final_encoder_deg']:.3f}); plant th* = "
+            f"{summary['equilibrium_angle_deg']:.3f} deg, K* = {k_star:.4f} Nm/rad{slack}"
         )
         print(
             f"final output  p1 = {summary['final_p1_kpa']:.2f} kPa, "
@@ -191,7 +212,12 @@ def cmd_push_test(args: argparse.Namespace) -> int:
     for i, k in enumerate(ks):
         if not k > 0.0:
             raise InvalidInputError("stiffness", f"must be > 0, got {k}", index=i)
-        results.append(push_test(k, pushes, trials, seed, params, plant_params, cfg))
+        try:
+            results.append(push_test(k, pushes, trials, seed, params, plant_params, cfg))
+        except InvalidInputError as exc:
+            if exc.field == "push_deg":  # the option's name
+                raise InvalidInputError("push-deg", exc.detail, index=exc.index) from None
+            raise
     if args.plot is not None:
         from hea_opt.plotting.sim import plot_push_test
 

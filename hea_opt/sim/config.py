@@ -110,8 +110,9 @@ class RegulatorConfig:
 
     The command is clamped to [0, p_hw_max], delayed by ``dead_time``, then the output
     follows a first-order lag with time constant ``tau + tau_per_pa * p`` (slower when
-    the actuator is fuller), limited to ``fill_rate`` / ``exhaust_rate``; inside the
-    dead-band (|command - output| <= deadband) the valve holds the output.
+    the actuator is fuller), limited to ``fill_rate`` / ``exhaust_rate``. Dead-band: a
+    command within ``deadband`` of the last accepted setpoint is ignored (the valve
+    keeps its setpoint); a larger change is accepted and followed to the end.
 
     Attributes
     ----------
@@ -123,9 +124,10 @@ class RegulatorConfig:
         Rise of the time constant with output pressure [s/Pa]; default 3e-7
         (40 ms at 0 kPa, 130 ms at 300 kPa).
     deadband
-        Valve dead-band [Pa]. Default 200 Pa keeps the step-test miss < 0.5 deg
-        (0.44 deg per kPa on one side); real ITV2050s reach about 20 kPa
-        (:meth:`realistic`).
+        Valve dead-band on the setpoint [Pa]: the output can rest up to this far from
+        the command (after command changes smaller than it; 0.44 deg per kPa on one
+        side), never after a larger step. Default 200 Pa; real ITV2050s reach about
+        20 kPa (:meth:`realistic`).
     fill_rate, exhaust_rate
         Largest rise / fall rate of the output [Pa/s] (orifice flow); ``inf`` = unlimited.
     p_hw_max
@@ -304,7 +306,9 @@ class PlantConfig:
     joint, regulator, hysteresis, sensor, spring
         Sub-configs, see their classes.
     dt
-        Integration and sampling step [s]; default 1 ms.
+        Sampling step [s] in [1e-6, 0.02]; default 1 ms. The plant integrates each step
+        in as many RK4 sub-steps as keep |lambda| h <= 0.5 for its fastest mode (see
+        :class:`hea_opt.sim.Plant`), so a coarse dt stays stable and accurate.
     """
 
     joint: JointDynamicsConfig = field(default_factory=JointDynamicsConfig)
@@ -387,6 +391,19 @@ _SUBTABLES: dict[str, type] = {
 }
 
 
+def _check_toml_type(name: str, default: Any, value: Any) -> None:
+    """Refuse a value of the wrong TOML type, naming the key (before the dataclass sees it)."""
+    if isinstance(default, bool):
+        if not isinstance(value, bool):
+            raise InvalidInputError(name, f"expected true or false, got {value!r}")
+    elif isinstance(default, int):
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise InvalidInputError(name, f"expected an integer, got {value!r}")
+    elif isinstance(default, float):
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise InvalidInputError(name, f"expected a number, got {value!r}")
+
+
 def plant_config_from_mapping(data: dict[str, Any], source: str = "plant") -> PlantConfig:
     """Build a :class:`PlantConfig` from a ``[plant]`` mapping; unknown keys refused by name."""
     if not isinstance(data, dict):
@@ -394,6 +411,7 @@ def plant_config_from_mapping(data: dict[str, Any], source: str = "plant") -> Pl
     kwargs: dict[str, Any] = {}
     for key, value in data.items():
         if key == "dt":
+            _check_toml_type(f"{source}.dt", 1e-3, value)
             kwargs["dt"] = finite_scalar(f"{source}.dt", value)
             continue
         cls = _SUBTABLES.get(key)
@@ -410,19 +428,29 @@ def plant_config_from_mapping(data: dict[str, Any], source: str = "plant") -> Pl
             raw = sub_kwargs["force_poly"]
             if not isinstance(raw, list | tuple):
                 raise InvalidInputError(f"{source}.spring.force_poly", "expected a list of numbers")
+            for i, c in enumerate(raw):
+                if isinstance(c, bool) or not isinstance(c, int | float):
+                    raise InvalidInputError(
+                        f"{source}.spring.force_poly", f"expected a number, got {c!r}", index=i
+                    )
             sub_kwargs["force_poly"] = tuple(raw)
+        for f in fields(cls):
+            if f.name in sub_kwargs and f.name != "force_poly":
+                _check_toml_type(f"{source}.{key}.{f.name}", f.default, sub_kwargs[f.name])
         try:
             kwargs[key] = cls(**sub_kwargs)
         except InvalidInputError as exc:
             raise InvalidInputError(
-                exc.field.replace("plant.", f"{source}.", 1), exc.detail
+                exc.field.replace("plant.", f"{source}.", 1), exc.detail, index=exc.index
             ) from None
         except TypeError as exc:
             raise InvalidInputError(f"{source}.{key}", str(exc)) from None
     try:
         return PlantConfig(**kwargs)
     except InvalidInputError as exc:
-        raise InvalidInputError(exc.field.replace("plant.", f"{source}.", 1), exc.detail) from None
+        raise InvalidInputError(
+            exc.field.replace("plant.", f"{source}.", 1), exc.detail, index=exc.index
+        ) from None
 
 
 def load_plant_config(path: str | Path) -> tuple[JointParams, PlantConfig]:

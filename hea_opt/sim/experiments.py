@@ -370,7 +370,8 @@ def simulate(
 ) -> SimulationResult:
     """Open loop: from rest at ``theta0`` [rad] with regulators settled at the start pressures
     [Pa], hold commands ``p1``, ``p2`` [Pa] for ``duration`` [s]; one sample per step
-    (the first at t = 0)."""
+    (the first at t = 0). ``duration`` shorter than one dt is refused (``round(duration /
+    dt)`` steps are run)."""
     p1 = finite_scalar("p1", p1)
     p2 = finite_scalar("p2", p2)
     duration = finite_scalar("duration", duration)
@@ -380,7 +381,16 @@ def simulate(
         if v < 0.0:
             raise InvalidInputError(name, f"must be >= 0, got {v}")
     plant = Plant(params, config, seed=seed, external_torque=external_torque)
-    plant.reset(theta0, p1_start, p2_start)
+    if duration < plant.dt:
+        raise InvalidInputError(
+            "duration", f"must be at least one step (dt = {plant.dt:g} s), got {duration:g} s"
+        )
+    try:
+        plant.reset(theta0, p1_start, p2_start)
+    except InvalidInputError as exc:
+        if exc.field == "theta":
+            raise InvalidInputError("theta0", exc.detail) from None
+        raise
     n = int(round(duration / plant.dt))
     cols = np.empty((9, n + 1))
     for k in range(n + 1):

@@ -1,11 +1,17 @@
 """One regulator channel: clamp, dead time, dead-band, pressure-dependent lag, rate limits.
 
 Discrete at the plant step dt. A command given at step k becomes the valve's target
-at step k + n_d, n_d = round(dead_time / dt). At each step, with output p and
-target u (e = u - p): inside the dead-band (|e| <= deadband) the output holds;
-otherwise it moves by the exact first-order increment e (1 - exp(-dt / tau(p))),
-tau(p) = tau + tau_per_pa p, clipped to [-exhaust_rate dt, fill_rate dt].
-So for a step command P from 0 (no dead-band, no rate limit, constant tau):
+at step k + n_d, n_d = round(dead_time / dt).
+
+Dead-band (a setpoint band, as in a proportional regulator's sensitivity): the valve
+keeps an *accepted* setpoint s. A delayed command u replaces it only when
+|u - s| > deadband; a change of at most the dead-band from the last accepted setpoint
+is ignored. The output p then follows s: each step it moves by the exact first-order
+increment (s - p)(1 - exp(-dt / tau(p))), tau(p) = tau + tau_per_pa p, clipped to
+[-exhaust_rate dt, fill_rate dt]. So a step larger than the dead-band is followed all
+the way (no offset), a slow ramp is followed in stairs of about one dead-band, and the
+steady-state error is at most one dead-band (only after command changes smaller than it).
+For a step command P from 0 (no rate limit, constant tau, P > deadband):
 p(Td + m dt) = P (1 - exp(-m dt / tau)) exactly.
 """
 
@@ -21,6 +27,7 @@ class RegulatorChannel:
 
     __slots__ = (
         "p",
+        "setpoint",
         "_buf",
         "_idx",
         "_n",
@@ -47,6 +54,7 @@ class RegulatorChannel:
         self._buf = [0.0] * max(self._n, 1)
         self._idx = 0
         self.p = 0.0
+        self.setpoint = 0.0
 
     @property
     def delay_steps(self) -> int:
@@ -61,6 +69,7 @@ class RegulatorChannel:
         """Settled at ``p`` [Pa]: output and every queued command equal to it (clamped)."""
         p = self.clamp(p)
         self.p = p
+        self.setpoint = p
         self._buf = [p] * max(self._n, 1)
         self._idx = 0
 
@@ -75,9 +84,14 @@ class RegulatorChannel:
             self._idx = 0 if i == self._n else i
         else:
             target = cmd
+        sp = self.setpoint
+        d = target - sp
+        if d > self._db or -d > self._db:
+            sp = target
+            self.setpoint = sp
         p = self.p
-        e = target - p
-        if e > self._db or -e > self._db:
+        e = sp - p
+        if e != 0.0:
             if self._taup:
                 alpha = 1.0 - math.exp(
                     -self._dt / (self._tau0 + self._taup * (p if p > 0.0 else 0.0))

@@ -359,7 +359,8 @@ class MpcBase:
             diag.fallbacks += 1
             if not failed_by_time:
                 self._warm = None
-                self.backend.cold_start() if self._setup_done else None
+                if self._setup_done:
+                    self.backend.cold_start()
                 self._reset_linearisation()
             self._plan_age += 1
             cmd = shifted_plan_command(self._plan, self._plan_age, uprev, w.p_min, w.p_max,

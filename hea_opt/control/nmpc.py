@@ -33,6 +33,7 @@ from hea_opt.errors import InvalidInputError
 from hea_opt.model.params import JointParams
 from hea_opt.status import Status, status_from_backend
 from hea_opt.trajectory import Trajectory
+from hea_opt.validation import positive_scalar
 
 MODES = ("rti", "sqp", "ipopt")
 
@@ -83,14 +84,19 @@ class Nmpc(MpcBase):
         if mode not in MODES:
             raise InvalidInputError("options.mode", f"unknown mode {mode!r} ({', '.join(MODES)})")
         self.mode = mode
-        self.sqp_max_iter = int(self._extra.get("sqp_max_iter", 10))
-        self.sqp_tol = float(self._extra.get("sqp_tol", 1e-4))
-        if self.sqp_max_iter < 1:
-            raise InvalidInputError("options.sqp_max_iter", "must be >= 1")
+        its = self._extra.get("sqp_max_iter", 10)
+        if isinstance(its, bool) or not isinstance(its, int) or its < 1:
+            raise InvalidInputError("options.sqp_max_iter", f"must be an int >= 1, got {its!r}")
+        self.sqp_max_iter = its
+        self.sqp_tol = positive_scalar("options.sqp_tol", self._extra.get("sqp_tol", 1e-4))
+        ipopt_its = self._extra.get("ipopt_max_iter", 100)
+        if isinstance(ipopt_its, bool) or not isinstance(ipopt_its, int) or ipopt_its < 1:
+            raise InvalidInputError("options.ipopt_max_iter",
+                                    f"must be an int >= 1, got {ipopt_its!r}")
         self._ipopt: ca.Function | None = None
         self.sqp_iterations = 0
         if mode == "ipopt":
-            self._build_ipopt(int(self._extra.get("ipopt_max_iter", 100)))
+            self._build_ipopt(ipopt_its)
 
     # linearisation point: the shifted previous solution --------------------------
     def _reset_linearisation(self) -> None:

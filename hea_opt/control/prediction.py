@@ -117,6 +117,14 @@ class PredictionModel:
         self.ode = ca.Function("ode", [x, u, d], [xdot], ["x", "u", "d"], ["xdot"])
         xk = self._discrete(x, u, d)
         self.F = ca.Function("F", [x, u, d], [xk], ["x", "u", "d"], ["xf"])
+        #: the same, keeping structural zeros (for symbolic use inside other graphs)
+        self.F_jac_sparse = ca.Function(
+            "F_jac_sparse",
+            [x, u, d],
+            [xk, ca.jacobian(xk, x), ca.jacobian(xk, u), ca.jacobian(xk, d)],
+            ["x", "u", "d"],
+            ["xf", "A", "B", "Bd"],
+        )
         self.F_jac = ca.Function(
             "F_jac",
             [x, u, d],

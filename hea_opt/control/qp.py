@@ -43,7 +43,11 @@ from hea_opt.errors import InvalidInputError
 Array = NDArray[np.float64]
 log = logging.getLogger(__name__)
 
-BIG = np.inf  # OSQP maps inf to its own infinity; a finite 1e20 would wreck its scaling
+#: OSQP's infinity (OSQP_INFTY): bounds at or beyond it are absent. A finite 1e20 would be
+#: taken as a real bound and wreck OSQP's scaling.
+BIG = 1e30
+#: Length of the QP Function's weight vector (see :meth:`CondensedQp.weight_vector`).
+N_WEIGHTS = 12
 
 
 @dataclass(frozen=True)
@@ -132,13 +136,11 @@ def compile_function(fun: ca.Function, enabled: bool = True) -> ca.Function:
         return fun
 
 
-def sensitivity_function(model: PredictionModel, n: int, blocks: tuple[int, ...]) -> ca.Function:
-    """(x_meas, d, ubuf, Xlin, Ulin) -> (x0, S, s0, G, y0).
-
-    x0: the state after the dead time; S (NX*N x NU*nb), s0 (NX*N): the linearised
-    prediction ``X[:, 1:] - Xlin[:, 1:] = S v + s0`` (stacked by step); G (2N x NU*nb),
-    y0 (2N): the outputs (angles of steps 1..N, then stiffnesses K*(p)) as ``G v + y0``.
-    """
+def _sensitivity_exprs(
+    model: PredictionModel, n: int, blocks: tuple[int, ...]
+) -> tuple[list[ca.SX], list[ca.SX]]:
+    """Symbolic inputs (x_meas, d, ubuf, Xlin, Ulin) and outputs (x0, S, s0, G, y0), with
+    their structural zeros (future blocks do not move past outputs)."""
     nb = len(blocks)
     nv = NU * nb
     D = model.delay_steps
@@ -151,15 +153,15 @@ def sensitivity_function(model: PredictionModel, n: int, blocks: tuple[int, ...]
     for j in range(D):
         x0 = model.F(x0, ubuf[:, j], d)
     block_of = np.repeat(np.arange(nb), blocks)
-    S = ca.SX.zeros(NX, nv)
+    S = ca.SX(NX, nv)
     s0 = x0 - Xlin[:, 0]
     S_rows = []
     s_rows = []
     G_th, G_k, y_th, y_k = [], [], [], []
     for k in range(n):
-        xf, A, B, _ = model.F_jac(Xlin[:, k], Ulin[:, k], d)
+        xf, A, B, _ = model.F_jac_sparse(Xlin[:, k], Ulin[:, k], d)
         j = int(block_of[k])
-        Bv = ca.SX.zeros(NX, nv)
+        Bv = ca.SX(NX, nv)
         Bv[:, NU * j : NU * j + NU] = B * U_SCALE
         S = ca.mtimes(A, S) + Bv
         s0 = ca.mtimes(A, s0) - ca.mtimes(B, Ulin[:, k]) + (xf - Xlin[:, k + 1])
@@ -171,12 +173,25 @@ def sensitivity_function(model: PredictionModel, n: int, blocks: tuple[int, ...]
         y_th.append(xl[0] + s0[0])
         G_k.append(ca.mtimes(g.T, S[2:4, :]))
         y_k.append(model.k_star(xl) + ca.dot(g, s0[2:4]))
+    ins = [xm, d, ubuf, Xlin, Ulin]
+    outs = [x0, ca.vertcat(*S_rows), ca.vertcat(*s_rows), ca.vertcat(*G_th, *G_k),
+            ca.vertcat(*y_th, *y_k)]
+    return ins, outs
+
+
+def sensitivity_function(model: PredictionModel, n: int, blocks: tuple[int, ...]) -> ca.Function:
+    """(x_meas, d, ubuf, Xlin, Ulin) -> (x0, S, s0, G, y0).
+
+    x0: the state after the dead time; S (NX*N x NU*nb), s0 (NX*N): the linearised
+    prediction ``X[:, 1:] - Xlin[:, 1:] = S v + s0`` (stacked by step); G (2N x NU*nb),
+    y0 (2N): the outputs (angles of steps 1..N, then stiffnesses K*(p)) as ``G v + y0``.
+    """
+    ins, outs = _sensitivity_exprs(model, n, blocks)
     return ca.Function(
         f"hea_mpc_sens_{n}_" + "_".join(str(b) for b in blocks),
-        [xm, d, ubuf, Xlin, Ulin],
+        ins,
         # every output dense: the zero-copy buffers expect all entries
-        [ca.densify(x0), ca.densify(ca.vertcat(*S_rows)), ca.densify(ca.vertcat(*s_rows)),
-         ca.densify(ca.vertcat(*G_th, *G_k)), ca.densify(ca.vertcat(*y_th, *y_k))],
+        [ca.densify(o) for o in outs],
         ["x_meas", "d", "ubuf", "Xlin", "Ulin"],
         ["x0", "S", "s0", "G", "y0"],
     )
@@ -232,8 +247,6 @@ class CondensedQp:
         self.nb = nb
         self.nv = nv = NU * nb
         self.nz = nz = nv + 2
-        self.sens_sym = sensitivity_function(model, n, self.blocks)
-        self.sens = compile_function(self.sens_sym, jit)
         steps = list(range(con_stride - 1, n, con_stride))
         if n - 1 not in steps:
             steps.append(n - 1)
@@ -287,33 +300,33 @@ class CondensedQp:
         self.P_pattern.sort_indices()
         pcols = np.repeat(np.arange(nz), np.diff(self.P_pattern.indptr))
         self._P_flat = self.P_pattern.indices * nz + pcols
-        self._l = np.empty(m)
-        self._u = np.empty(m)
-        self._wcache: tuple[QpWeights, dict[str, Array]] | None = None
-        self._H = np.zeros((nz, nz))
-        self._q = np.zeros(nz)
-        self._con_th = self.con_steps
-        self._con_k = self.con_steps + n
+        self._wcache: tuple[QpWeights, Array] | None = None
         self._DtD = self.Dm.T @ self.Dm
         self._EtE = self.E.T @ self.E
         self._Dt0 = self.Dm.T[:, :NU].copy()
         self._Et = self.E.T.copy()
-        # zero-copy evaluation of the sensitivity Function (column-major buffers)
+        # the whole step's QP as one (compiled) Function, evaluated zero-copy
+        self.qp_sym = self._assembly()
+        self.qp_fun = compile_function(self.qp_sym, jit)
         D = max(model.delay_steps, 1)
         self._in = [
             np.zeros(NX), np.zeros(ND), np.zeros((NU, D), order="F"),
             np.zeros((NX, n + 1), order="F"), np.zeros((NU, n), order="F"),
+            np.zeros((2, n), order="F"), np.zeros((NU, n), order="F"), np.zeros(NU),
+            np.zeros(N_WEIGHTS),
         ]
         self._out = [
             np.zeros(NX), np.zeros((NX * n, nv), order="F"), np.zeros(NX * n),
             np.zeros((2 * n, nv), order="F"), np.zeros(2 * n),
+            np.zeros(self.P_pattern.nnz), np.zeros(nz), np.zeros(self.A_pattern.nnz),
+            np.zeros(m), np.zeros(m),
         ]
-        self._eval = bind_buffers(self.sens, self._in, self._out)
+        self._eval = bind_buffers(self.qp_fun, self._in, self._out)
 
     def evaluate(
         self, x_meas: Array, d: Array, ubuf: Array, Xlin: Array, Ulin: Array
     ) -> tuple[Array, Array, Array, Array, Array]:
-        """The sensitivity Function on numpy arrays (copied in; outputs are views, reused)."""
+        """The sensitivities alone: (x0, S, s0, G, y0) (views of reused buffers)."""
         ins = self._in
         ins[0][:] = x_meas
         ins[1][:] = d
@@ -322,44 +335,84 @@ class CondensedQp:
         ins[3][:] = Xlin
         ins[4][:] = Ulin
         self._eval()
-        x0, S, s0, G, y0 = self._out
+        x0, S, s0, G, y0 = self._out[:5]
         return x0, S, s0, G, y0
 
-    def _constants(self, w: QpWeights) -> dict[str, Array]:
-        """Parts of the QP that depend only on the weights (cached per weights object)."""
-        if self._wcache is not None and self._wcache[0] is w:
-            return self._wcache[1]
-        n, nv = self.n, self.nv
+    def _assembly(self) -> ca.Function:
+        """The whole QP of one step as one Function: the sensitivities, then the cost and
+        constraint values in the fixed sparsity patterns (no numpy assembly per step)."""
+        n, nv, nz, m = self.n, self.nv, self.nz, self.m
+        (xm, d, ubuf, Xlin, Ulin), (x0, S, s0, G, y0) = _sensitivity_exprs(
+            self.model, n, self.blocks
+        )
+        yref = ca.SX.sym("yref", 2, n)
+        uff = ca.SX.sym("uff", NU, n)
+        uprev = ca.SX.sym("uprev", NU)
+        w = ca.SX.sym("w", N_WEIGHTS)
+        w_angle, w_k, w_rate, w_ff, rho, eps = (w[i] for i in range(6))
+        th_min, th_max, k_floor, p_min, p_max, slew = (w[i] for i in range(6, 12))
         scale = 2.0 / n
-        sw = np.sqrt(scale * np.concatenate([np.full(n, w.w_angle), np.full(n, w.w_stiffness)]))
-        H0 = np.zeros((self.nz, self.nz))
-        H0[:nv, :nv] = scale * (w.w_rate * self._DtD + w.w_ff * self._EtE)
-        H0[nv, nv] = H0[nv + 1, nv + 1] = scale * w.soft_quadratic
-        self._H[:] = H0  # the slack block never changes
-        lo, hi = self._l, self._u
-        lo[:nv] = w.p_min / U_SCALE
-        hi[:nv] = w.p_max / U_SCALE
-        sl = w.slew * self.model.dt / U_SCALE
-        lo[nv : 2 * nv] = -sl
-        hi[nv : 2 * nv] = sl
-        lo[2 * nv : 2 * nv + 2] = 0.0
-        hi[2 * nv : 2 * nv + 2] = BIG
-        hi[self.rows_th_lo] = BIG
-        lo[self.rows_th_hi] = -BIG
-        hi[self.rows_k] = BIG
-        consts = {
-            "scale": np.array(scale),
-            "sw": sw,
-            "sw2": sw * sw,
-            "H0": H0,
-            "qs": np.full(2, w.soft_penalty * scale),
-            "rate_u": -scale * w.w_rate * self._Dt0 / U_SCALE,
-            "ff_u": -scale * w.w_ff * self._Et / U_SCALE,
-            "slew_lo": np.full(NU, -sl),
-            "slew_hi": np.full(NU, sl),
-        }
-        self._wcache = (w, consts)
-        return consts
+        wdiag = ca.vertcat(ca.repmat(w_angle, n, 1), ca.repmat(w_k, n, 1)) * scale
+        WG = ca.mtimes(ca.diag(wdiag), G)
+        e = y0 - ca.vertcat(yref[0, :].T, yref[1, :].T)
+        Hvv = ca.mtimes(G.T, WG) + scale * (w_rate * ca.DM(self._DtD) + w_ff * ca.DM(self._EtE))
+        uff_flat = ca.vec(uff) / U_SCALE
+        qv = (ca.mtimes(WG.T, e) - scale * w_rate * ca.mtimes(ca.DM(self._Dt0), uprev / U_SCALE)
+              - scale * w_ff * ca.mtimes(ca.DM(self._Et), uff_flat))
+        H = ca.SX.zeros(nz, nz)
+        H[:nv, :nv] = Hvv
+        H[nv, nv] = scale * eps
+        H[nv + 1, nv + 1] = scale * eps
+        q = ca.vertcat(qv, scale * rho, scale * rho)
+        A = ca.SX(ca.DM(self._A_const))
+        c = self.con_steps
+        for i, k in enumerate(c):
+            A[int(self.rows_th_lo[i]), :nv] = G[int(k), :]
+            A[int(self.rows_th_hi[i]), :nv] = G[int(k), :]
+            A[int(self.rows_k[i]), :nv] = G[n + int(k), :]
+        lo = [ca.SX.zeros(1)] * m
+        hi = [ca.SX.zeros(1)] * m
+        sl = slew * self.model.dt / U_SCALE
+        for r in range(nv):
+            lo[r] = p_min / U_SCALE
+            hi[r] = p_max / U_SCALE
+            base = uprev[r] / U_SCALE if r < NU else 0
+            lo[nv + r] = base - sl
+            hi[nv + r] = base + sl
+        for r in (2 * nv, 2 * nv + 1):
+            lo[r] = ca.SX(0.0)
+            hi[r] = ca.SX(BIG)
+        for i, k in enumerate(c):
+            ra, rb, rk = int(self.rows_th_lo[i]), int(self.rows_th_hi[i]), int(self.rows_k[i])
+            lo[ra], hi[ra] = th_min - y0[int(k)], ca.SX(BIG)
+            lo[rb], hi[rb] = ca.SX(-BIG), th_max - y0[int(k)]
+            lo[rk], hi[rk] = k_floor - y0[n + int(k)], ca.SX(BIG)
+
+        def values(M: ca.SX, pattern: sp.csc_matrix) -> ca.SX:
+            out = []
+            for col in range(pattern.shape[1]):
+                for row in pattern.indices[pattern.indptr[col] : pattern.indptr[col + 1]]:
+                    out.append(M[int(row), col])
+            return ca.vertcat(*out)
+
+        outs = [x0, S, s0, G, y0, values(H, self.P_pattern), q, values(A, self.A_pattern),
+                ca.vertcat(*lo), ca.vertcat(*hi)]
+        return ca.Function(
+            f"hea_mpc_qp_{n}_" + "_".join(str(b) for b in self.blocks),
+            [xm, d, ubuf, Xlin, Ulin, yref, uff, uprev, w],
+            [ca.densify(o) for o in outs],
+            ["x_meas", "d", "ubuf", "Xlin", "Ulin", "yref", "uff", "uprev", "w"],
+            ["x0", "S", "s0", "G", "y0", "Px", "q", "Ax", "l", "u"],
+        )
+
+    def weight_vector(self, w: QpWeights) -> Array:
+        """The weights and limits as the QP Function's ``w`` input (cached per object)."""
+        if self._wcache is None or self._wcache[0] is not w:
+            vec = np.array([w.w_angle, w.w_stiffness, w.w_rate, w.w_ff, w.soft_penalty,
+                            w.soft_quadratic, w.angle_min, w.angle_max, w.k_floor, w.p_min,
+                            w.p_max, w.slew], dtype=float)
+            self._wcache = (w, vec)
+        return self._wcache[1]
 
     def build(
         self,
@@ -374,42 +427,23 @@ class CondensedQp:
         w: QpWeights,
     ) -> QpData:
         """All QP values for one step. Arrays: Xlin (NX, N+1), Ulin (NU, N), yref (2, N)
-        (angle [rad], stiffness [N m/rad] at steps 1..N), uff (NU, N) [Pa], uprev (NU) [Pa]."""
-        nv = self.nv
-        c = self._constants(w)
-        x0, S, s0, G, y0 = self.evaluate(x_meas, d, ubuf, Xlin, Ulin)
-        Gw = G * c["sw"][:, None]
-        H = Gw.T @ Gw
-        H += c["H0"][:nv, :nv]
-        Hf = self._H
-        Hf[:nv, :nv] = H
-        q = self._q
-        q[:nv] = G.T @ ((y0 - yref.ravel()) * c["sw2"]) + c["rate_u"] @ uprev
-        q[:nv] += c["ff_u"] @ uff.T.ravel()
-        q[nv:] = c["qs"]
-        A = self._A_const
-        ci, ck = self._con_th, self._con_k
-        A[self.rows_th_lo, :nv] = G[ci]
-        A[self.rows_th_hi, :nv] = G[ci]
-        A[self.rows_k, :nv] = G[ck]
-        lo, hi = self._l, self._u
-        ub = uprev / U_SCALE
-        lo[nv : nv + NU] = c["slew_lo"] + ub
-        hi[nv : nv + NU] = c["slew_hi"] + ub
-        lo[self.rows_th_lo] = w.angle_min - y0[ci]
-        hi[self.rows_th_hi] = w.angle_max - y0[ci]
-        lo[self.rows_k] = w.k_floor - y0[ck]
-        # q, l, u, S and s0 are this object's buffers: valid until the next build
-        return QpData(
-            Px=Hf.ravel()[self._P_flat],
-            q=q,
-            Ax=A.ravel()[self._A_flat],
-            l=lo,
-            u=hi,
-            x0=x0.copy(),
-            S=S,
-            s0=s0,
-        )
+        (angle [rad], stiffness [N m/rad] at steps 1..N), uff (NU, N) [Pa], uprev (NU) [Pa].
+
+        The returned arrays are this object's buffers: valid until the next build."""
+        ins = self._in
+        ins[0][:] = x_meas
+        ins[1][:] = d
+        if self.model.delay_steps > 0:
+            ins[2][:] = ubuf
+        ins[3][:] = Xlin
+        ins[4][:] = Ulin
+        ins[5][:] = yref
+        ins[6][:] = uff
+        ins[7][:] = uprev
+        ins[8][:] = self.weight_vector(w)
+        self._eval()
+        x0, S, s0, _, _, Px, q, Ax, lo, hi = self._out
+        return QpData(Px=Px, q=q, Ax=Ax, l=lo, u=hi, x0=x0.copy(), S=S, s0=s0)
 
     def inputs(self, z: Array) -> Array:
         """Per-step inputs (NU, N) [Pa] of a solution z."""

@@ -150,6 +150,9 @@ class MpcBase:
         self._ix = np.minimum(self.D + k, n)  # reference index of predicted state k
         self._ilead = np.minimum(self.D + k + 1, n)  # sample whose pressure a command leads to
         self._setup_done = False
+        self._uff_buf = np.empty((NU, n + 1))
+        self._xlin_buf = np.empty((NX, n + 1))
+        self._yref_buf = np.empty((2, n))
         self.diagnostics = MpcDiagnostics()
         self.reset()
         self._warm_up()
@@ -194,9 +197,12 @@ class MpcBase:
         else:
             p_eq = np.vstack(inverse_pressures(self.params, ref.angle, ref.stiffness,
                                                ref.torque))
-        p_eq = np.minimum(np.maximum(p_eq, w.p_min), w.p_max)
+        np.minimum(np.maximum(p_eq, w.p_min, out=p_eq), w.p_max, out=p_eq)
         if ref.p1 is not None and ref.p2 is not None:
-            u_ff = np.clip(np.vstack([ref.p1, ref.p2]), w.p_min, w.p_max)
+            u_ff = self._uff_buf
+            u_ff[0] = ref.p1
+            u_ff[1] = ref.p2
+            np.minimum(np.maximum(u_ff, w.p_min, out=u_ff), w.p_max, out=u_ff)
         else:
             u_ff = p_eq[:, self._ilead]
         return p_eq, u_ff
@@ -219,12 +225,14 @@ class MpcBase:
     ) -> tuple[Array, Array]:
         """States and inputs along the reference (the LTV-MPC's linearisation point)."""
         ix = self._ix
-        th = ref.angle[ix]
-        om = np.empty_like(th)
+        X = self._xlin_buf
+        th = X[0]
+        th[:] = ref.angle[ix]
+        om = X[1]
         om[1:-1] = (th[2:] - th[:-2]) * (0.5 / self.dt)
         om[0] = (th[1] - th[0]) / self.dt
         om[-1] = (th[-1] - th[-2]) / self.dt
-        X = np.vstack([th, om, p_eq[:, ix]])
+        X[2:] = p_eq[:, ix]
         return X, u_ff[:, : self.n]
 
     def _linearisation(
@@ -286,9 +294,16 @@ class MpcBase:
     ) -> tuple[QpSolution, QpData | None, Array | None]:
         """Linearise, build, solve (subclasses may iterate). Returns (solution, data, Xlin)."""
         X, U = self._linearisation(ref, p_eq, u_ff)
-        yref = np.vstack([ref.angle[self._ix[1:]], ref.stiffness[self._ix[1:]]])
-        data = self.qp.build(xm, d, ubuf, X, U, yref, u_ff[:, : self.n], uprev, self.weights)
+        data = self.qp.build(xm, d, ubuf, X, U, self._yref(ref), u_ff[:, : self.n], uprev,
+                             self.weights)
         return self._solve_qp(data), data, X
+
+    def _yref(self, ref: Trajectory) -> Array:
+        """Angle and stiffness references (2, N) of the predicted outputs (dead time aligned)."""
+        y = self._yref_buf
+        y[0] = ref.angle[self._ix[1:]]
+        y[1] = ref.stiffness[self._ix[1:]]
+        return y
 
     def step(self, state: JointState, reference: Trajectory) -> ControlOutput:
         """One control period: measurement and reference window in, pressures out."""

@@ -137,7 +137,7 @@ class Nmpc(MpcBase):
         if self.mode == "ipopt":
             return self._optimise_ipopt(xm, d, ubuf, ref, p_eq, u_ff, uprev)
         X, U = self._linearisation(ref, p_eq, u_ff)
-        yref = np.vstack([ref.angle[self._ix[1:]], ref.stiffness[self._ix[1:]]])
+        yref = self._yref(ref)
         uff = u_ff[:, : self.n]
         z_prev: Array | None = None
         sol: QpSolution | None = None
@@ -221,11 +221,10 @@ class Nmpc(MpcBase):
 
         w = self.weights
         X, U = self._linearisation(ref, p_eq, u_ff)
-        data = self.qp.build(xm, d, ubuf, X, U,
-                             np.vstack([ref.angle[self._ix[1:]], ref.stiffness[self._ix[1:]]]),
-                             u_ff[:, : self.n], uprev, w)  # for x0 (dead-time prediction)
+        yref = self._yref(ref).copy()
+        data = self.qp.build(xm, d, ubuf, X, U, yref, u_ff[:, : self.n], uprev,
+                             w)  # for x0 (the dead-time prediction)
         x0 = data.x0
-        yref = np.vstack([ref.angle[self._ix[1:]], ref.stiffness[self._ix[1:]]])
         sl = w.slew * self.dt / U_SCALE
         wv = [w.w_angle, w.w_stiffness, w.w_rate, w.w_ff, w.soft_penalty, w.soft_quadratic,
               w.angle_min, w.angle_max, w.k_floor]

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import casadi as ca
 import numpy as np
 from numpy.typing import NDArray
 
@@ -81,21 +82,44 @@ class OffsetEstimator:
         )
         self.R = np.diag(np.square([c.angle_sd, c.pressure_sd, c.pressure_sd]))
         self._r = (c.angle_sd**2, c.pressure_sd**2, c.pressure_sd**2)
-        self._in: list[Array] = [np.zeros(NX), np.zeros(NU), np.zeros(ND)]
-        self._out: list[Array] = [
-            np.zeros(NX), np.zeros((NX, NX), order="F"), np.zeros((NX, NU), order="F"),
-            np.zeros((NX, ND), order="F"),
-        ]
-        fun = model.F_jac
+        self.z = np.zeros(NZ)
+        self.P = np.eye(NZ, order="F")
+        fun = self._ekf_function()
         if jit:
             from hea_opt.control.qp import compile_function
 
             fun = compile_function(fun)
-        self._eval = bind_buffers(fun, self._in, self._out)
-        self._Phi = np.eye(NZ)
-        self.z = np.zeros(NZ)
-        self.P = np.eye(NZ)
+        # zero-copy: the Function reads z, P, the measurement and the command from these
+        # buffers and writes the new z and P back into them
+        self._meas = np.zeros(3)
+        self._u = np.zeros(NU)
+        self._z_new = np.zeros(NZ)
+        self._P_new = np.zeros((NZ, NZ), order="F")
+        self._eval = bind_buffers(fun, [self.z, self.P, self._meas, self._u],
+                                  [self._z_new, self._P_new])
         self.initialised = False
+
+    def _ekf_function(self) -> ca.Function:
+        """One EKF period (predict with the command that acted, three scalar updates) as
+        a CasADi Function: (z, P, [theta, p1, p2], u) -> (z+, P+)."""
+        z = ca.SX.sym("z", NZ)
+        P = ca.SX.sym("P", NZ, NZ)
+        meas = ca.SX.sym("y", 3)
+        u = ca.SX.sym("u", NU)
+        xf, A, _, Bd = self.model.F_jac_sparse(z[:NX], u, z[NX:])
+        Phi = ca.SX.eye(NZ)
+        Phi[:NX, :NX] = A
+        Phi[:NX, NX:] = Bd
+        zn = ca.vertcat(xf, z[NX:])
+        Pn = ca.mtimes([Phi, P, Phi.T]) + ca.DM(self.Q)
+        # the measurement noises are independent: three scalar updates (theta, p1, p2)
+        for i, j, r in ((0, 0, self._r[0]), (2, 1, self._r[1]), (3, 2, self._r[2])):
+            col = Pn[:, i]
+            gain = col / (col[i] + r)
+            zn = zn + gain * (meas[j] - zn[i])
+            Pn = Pn - ca.mtimes(gain, col.T)
+        Pn = 0.5 * (Pn + Pn.T)
+        return ca.Function("hea_ekf", [z, P, meas, u], [ca.densify(zn), ca.densify(Pn)])
 
     def reset(self) -> None:
         """Forget the state: the next measurement initialises it."""
@@ -112,9 +136,10 @@ class OffsetEstimator:
         return self.z[NX:]
 
     def initialise(self, angle: float, p1: float, p2: float) -> None:
+        """Start at the measurement, at rest, with no offset (in place: buffers are bound)."""
         c = self.config
-        self.z = np.array([angle, 0.0, p1, p2, 0.0, 0.0, 0.0])
-        self.P = np.diag(
+        self.z[:] = [angle, 0.0, p1, p2, 0.0, 0.0, 0.0]
+        self.P[:] = np.diag(
             np.square([c.angle_sd * 3, 1.0, c.pressure_sd * 3, c.pressure_sd * 3, 0.02, 5e3, 5e3])
         )
         self.initialised = True
@@ -127,23 +152,11 @@ class OffsetEstimator:
             if not self.initialised:
                 self.initialise(angle, p1, p2)
             return self.z
-        self._in[0][:] = self.z[:NX]
-        self._in[1][:] = u_applied
-        self._in[2][:] = self.z[NX:]
+        self._meas[0] = angle
+        self._meas[1] = p1
+        self._meas[2] = p2
+        self._u[:] = u_applied
         self._eval()
-        xf, A, _, Bd = self._out
-        Phi = self._Phi
-        Phi[:NX, :NX] = A
-        Phi[:NX, NX:] = Bd
-        z = self.z
-        z[:NX] = xf
-        P = Phi @ self.P @ Phi.T
-        P += self.Q
-        # the measurement noises are independent: three scalar updates (theta, p1, p2)
-        for i, y, r in ((0, angle, self._r[0]), (2, p1, self._r[1]), (3, p2, self._r[2])):
-            col = P[:, i].copy()
-            gain = col / (col[i] + r)
-            z += gain * (y - z[i])
-            P -= np.outer(gain, col)
-        self.P = P
-        return z
+        self.z[:] = self._z_new
+        self.P[:] = self._P_new
+        return self.z

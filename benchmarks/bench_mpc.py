@@ -6,7 +6,8 @@ and a*A, 30 ms dead time, 80 ms lag) is run with feedforward, the LTV-MPC, the N
 (RTI) and, if the optional ``bench`` extra is installed, do-mpc 5 on the identical
 model, horizon, cost and bounds (IPOPT, its default). Step times are wall times of
 one ``controller.step`` as the rig loop measures them (``make_step`` alone for
-do-mpc), over the same run. The machine may be shared: the figures are as measured.
+do-mpc), over the same run (the MPCs: pooled over 3 interleaved repetitions of it;
+do-mpc: over its first 4 s). The machine may be shared: the figures are as measured.
 
 Keys (units in the name): ltv_step_ms_median, ltv_step_ms_p99, nmpc_step_ms_median,
 nmpc_step_ms_p99, dompc_step_ms_median, dompc_over_nmpc_step_ratio, mpc_angle_rms_deg,
@@ -30,12 +31,22 @@ from hea_opt.control.base import ControlOutput
 from hea_opt.control.estimator import OffsetEstimator
 from hea_opt.control.prediction import NU, NX, U_SCALE, PredictionModel, k_star_float, k_star_sym
 from hea_opt.control.qp import QpWeights
-from hea_opt.control.scenario import HORIZON, RATE_HZ, controller_model, reference, run_one
+from hea_opt.control.scenario import (
+    HORIZON,
+    RATE_HZ,
+    controller_model,
+    make,
+    reference,
+    run_one,
+)
 from hea_opt.model.equilibrium import inverse_pressures
 from hea_opt.model.params import JointParams, get_preset
 from hea_opt.status import Status
 from hea_opt.trajectory import Trajectory
 from hea_opt.types import JointState
+
+#: Interleaved repetitions of the LTV-MPC and NMPC runs whose step times are pooled.
+REPEATS = 3
 
 
 class DompcController:
@@ -164,10 +175,26 @@ def run(quick: bool = False) -> dict[str, float | None]:
     print(f"[bench_mpc] planned the reference in {time.perf_counter() - t0:.1f} s "
           f"({ref.t.size} samples)", file=sys.stderr)
     res: dict[str, dict[str, Any]] = {}
-    for name in ("feedforward", "ltv", "nmpc"):
-        t0 = time.perf_counter()
-        res[name], _ = run_one(name, params, ref)
-        print(f"[bench_mpc] {name}: {time.perf_counter() - t0:.1f} s", file=sys.stderr)
+    times: dict[str, list[np.ndarray]] = {"ltv": [], "nmpc": []}
+    # the machine may be shared: the MPCs run interleaved, REPEATS times each, and their
+    # step times are pooled (the closed-loop figures are those of the first run; the
+    # runs are deterministic unless a deadline is overrun)
+    repeats = 1 if quick else REPEATS
+    controllers = {name: make(name, params) for name in ("ltv", "nmpc")}
+    res["feedforward"], _ = run_one("feedforward", params, ref)
+    for rep in range(repeats):
+        for name, ctrl in controllers.items():
+            t0 = time.perf_counter()
+            m, run_res = run_one(name, params, ref, controller=ctrl)
+            times[name].append(run_res.solve_time * 1e3)
+            if rep == 0:
+                res[name] = m
+            print(f"[bench_mpc] {name} run {rep + 1}/{repeats}: {time.perf_counter() - t0:.1f} s, "
+                  f"median step {m['step_ms_median']:.3f} ms", file=sys.stderr)
+    for name in ("ltv", "nmpc"):
+        pooled = np.concatenate(times[name])
+        res[name]["step_ms_median"] = float(np.median(pooled))
+        res[name]["step_ms_p99"] = float(np.percentile(pooled, 99))
     dompc_ref = ref
     if not quick:
         # do-mpc costs about 10 ms a step: time it over the first 4 s of the same run

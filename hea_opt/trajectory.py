@@ -18,6 +18,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from hea_opt.errors import InvalidInputError
+from hea_opt.validation import finite_array
 
 Array = NDArray[np.float64]
 
@@ -41,17 +42,18 @@ class Trajectory:
     torque: Array | None = None
 
     def __post_init__(self) -> None:
-        n = np.asarray(self.t).shape
+        n: tuple[int, ...] = ()
         for name in ("t", "angle", "stiffness", "p1", "p2", "torque"):
             value = getattr(self, name)
             if value is None:
+                if name in ("t", "angle", "stiffness"):
+                    raise InvalidInputError(name, "required, got None")
                 continue
-            arr = np.asarray(value, dtype=float)
-            if arr.ndim != 1 or arr.shape != n:
+            arr = finite_array(name, value, ndim=1)
+            if name == "t":
+                n = arr.shape
+            elif arr.shape != n:
                 raise InvalidInputError(name, f"expected shape {n}, got {arr.shape}")
-            bad = ~np.isfinite(arr)
-            if bad.any():
-                raise InvalidInputError(name, "must be finite", index=int(np.argmax(bad)))
             object.__setattr__(self, name, arr)
         if n[0] < 1:
             raise InvalidInputError("t", "trajectory is empty")
@@ -133,6 +135,10 @@ class Trajectory:
             for col in header:
                 if col not in REQUIRED_COLUMNS + OPTIONAL_COLUMNS:
                     raise InvalidInputError("reference", f"{p}: unknown column {col!r}")
+            if ("p1_kpa" in header) != ("p2_kpa" in header):
+                raise InvalidInputError("reference", f"{p}: p1_kpa and p2_kpa come together")
+            if len(set(header)) != len(header):
+                raise InvalidInputError("reference", f"{p}: a column appears twice")
             idx = {c: header.index(c) for c in header}
             rows: dict[str, list[float]] = {c: [] for c in header}
             for lineno, row in enumerate(reader, start=2):

@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import argparse
+import errno
 import json
 import signal
+import socket
 import sys
 from types import FrameType
 from typing import Any
@@ -22,8 +24,12 @@ def register(sub: Any) -> None:
     )
     e.add_argument("--port", default="0", help="UDP port (0: any free port, printed)")
     e.add_argument("--host", default="127.0.0.1", help="address to bind; default 127.0.0.1")
-    e.add_argument("--plant-params", metavar="FILE", default=None,
-                   help="params TOML with an optional [plant] table; default the paper preset")
+    e.add_argument(
+        "--plant-params",
+        metavar="FILE",
+        default=None,
+        help="params TOML with an optional [plant] table; default the paper preset",
+    )
     e.add_argument("--hysteresis", choices=("on", "off"), default="off")
     e.add_argument("--rate", metavar="HZ", default="1000", help="plant step rate; default 1000")
     e.add_argument("--seed", default="0", help="plant noise seed")
@@ -31,8 +37,7 @@ def register(sub: Any) -> None:
     e.set_defaults(func=emulator)
 
     r = sub.add_parser("rig", help="rig utilities (selftest)")
-    rs = r.add_subparsers(dest="rig_command", metavar="SUBCOMMAND",
-                          parser_class=sub._parser_class)
+    rs = r.add_subparsers(dest="rig_command", metavar="SUBCOMMAND", parser_class=sub._parser_class)
     rs.required = True
     st = rs.add_parser("selftest", help="bring-up checks at low pressure")
     st.add_argument("--driver", required=True, metavar="udp://HOST:PORT|sim")
@@ -68,12 +73,23 @@ def emulator(args: argparse.Namespace) -> int:
     ramp = number("ramp-kpa-s", args.ramp_kpa_s)
     if ramp <= 0:
         raise InvalidInputError("ramp-kpa-s", f"must be > 0, got {args.ramp_kpa_s!r}")
-    emu = Emulator(params, cfg, host=args.host, port=port, rate_hz=rate,
-                   seed=_int("seed", args.seed, 0, 2**31 - 1), ramp_rate_kpa_s=ramp)
+    emu = Emulator(
+        params,
+        cfg,
+        host=args.host,
+        port=port,
+        rate_hz=rate,
+        seed=_int("seed", args.seed, 0, 2**31 - 1),
+        ramp_rate_kpa_s=ramp,
+    )
     try:
         emu.start()
     except OSError as exc:
-        raise InvalidInputError("port", f"cannot bind {args.host}:{port}: {exc}") from exc
+        # an address that does not resolve or is not this machine's is the host's fault
+        bad_host = isinstance(exc, socket.gaierror) or exc.errno == errno.EADDRNOTAVAIL
+        raise InvalidInputError(
+            "host" if bad_host else "port", f"cannot bind {args.host}:{port}: {exc}"
+        ) from exc
 
     def stop(signum: int, frame: FrameType | None) -> None:
         emu.request_stop()
@@ -108,8 +124,9 @@ def selftest(args: argparse.Namespace) -> int:
     timeout = number("timeout-ms", args.timeout_ms)
     if timeout <= 0:
         raise InvalidInputError("timeout-ms", f"must be > 0, got {args.timeout_ms!r}")
-    safety = SafetyConfig.from_params(params, timeout=timeout / 1e3, safe_state="vent",
-                                      rig_watchdog_ms=wd)
+    safety = SafetyConfig.from_params(
+        params, timeout=timeout / 1e3, safe_state="vent", rig_watchdog_ms=wd
+    )
     driver = make_driver(str(args.driver), params, safety=safety)
     report = run_selftest(driver, pressure_kpa=pressure)
     if args.json:

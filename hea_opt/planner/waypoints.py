@@ -60,7 +60,9 @@ class Waypoints:
         for name in ("angle", "stiffness", "torque"):
             value = getattr(self, name)
             if value is None:
-                continue
+                if name == "torque":
+                    continue
+                raise InvalidInputError(f"waypoints.{name}", "required, got None")
             arr = finite_array(f"waypoints.{name}", value, ndim=1)
             if arr.shape != n:
                 raise InvalidInputError(f"waypoints.{name}", f"expected shape {n}, got {arr.shape}")

@@ -260,8 +260,9 @@ def step_test(
     angles = [finite_scalar("angles", a) for a in angles_deg]
     if not angles:
         raise InvalidInputError("angles", "at least one angle is needed")
-    ff = [feedforward(planner, math.radians(a), k_cmd, "angles", i) for i, a in enumerate(angles)]
+    # the stiffness first: if it is out of reach at 0 deg the stiffness is at fault, not an angle
     p10, p20 = feedforward(planner, 0.0, k_cmd, field="stiffness")
+    ff = [feedforward(planner, math.radians(a), k_cmd, "angles", i) for i, a in enumerate(angles)]
     hold = finite_scalar("hold", hold)
     if hold < 0.25:
         raise InvalidInputError("hold", f"must be >= 0.25 s, got {hold}")

@@ -48,14 +48,27 @@ def _say(msg: str) -> None:
 NAN, INF = math.nan, math.inf
 #: bad scalars: non-finite, wrong type, wrong shape, empty
 BAD_SCALARS: list[tuple[str, Any]] = [
-    ("nan", NAN), ("+inf", INF), ("-inf", -INF), ("str", "1.0"), ("None", None),
-    ("bool", True), ("list2", [0.1, 0.2]), ("empty", np.array([])),
-    ("2x2", np.zeros((2, 2))), ("complex", 1 + 0j),
+    ("nan", NAN),
+    ("+inf", INF),
+    ("-inf", -INF),
+    ("str", "1.0"),
+    ("None", None),
+    ("bool", True),
+    ("list2", [0.1, 0.2]),
+    ("empty", np.array([])),
+    ("2x2", np.zeros((2, 2))),
+    ("complex", 1 + 0j),
 ]
 #: bad 1-d arrays
 BAD_ARRAYS: list[tuple[str, Any]] = [
-    ("[nan]", [0.0, NAN]), ("[inf]", [0.0, INF]), ("[-inf]", [-INF, 0.0]), ("str", "abc"),
-    ("None", None), ("2d", [[0.1, 0.2]]), ("empty", []), ("[str]", ["a", "b"]),
+    ("[nan]", [0.0, NAN]),
+    ("[inf]", [0.0, INF]),
+    ("[-inf]", [-INF, 0.0]),
+    ("str", "abc"),
+    ("None", None),
+    ("2d", [[0.1, 0.2]]),
+    ("empty", []),
+    ("[str]", ["a", "b"]),
 ]
 
 
@@ -93,15 +106,24 @@ def _api_cases(tmp: Path) -> list[tuple[str, Callable[[], Any], tuple[str, ...]]
     for arg in ("angle", "stiffness", "torque"):
         for label, v in BAD_SCALARS + [("out-of-range", 1e9)]:
             kw = dict(good, **{arg: v})
-            add(f"solve_pressures {arg}={label}",
-                lambda kw=kw: solve_pressures(P, kw["angle"], kw["stiffness"], kw["torque"]), arg)
-    add("solve_pressures method=bogus", lambda: solve_pressures(P, 0.1, 0.3, method="bogus"),
-        "method")
+            add(
+                f"solve_pressures {arg}={label}",
+                lambda kw=kw: solve_pressures(P, kw["angle"], kw["stiffness"], kw["torque"]),
+                arg,
+            )
+    add(
+        "solve_pressures method=bogus",
+        lambda: solve_pressures(P, 0.1, 0.3, method="bogus"),
+        "method",
+    )
     for label, v in BAD_ARRAYS:
         add(f"envelope angles={label}", lambda v=v: envelope(P, v, method="closed"), "angles")
     for label, v in BAD_SCALARS:
-        add(f"envelope torque={label}", lambda v=v: envelope(P, [0.0, 0.1], v, method="closed"),
-            "torque")
+        add(
+            f"envelope torque={label}",
+            lambda v=v: envelope(P, [0.0, 0.1], v, method="closed"),
+            "torque",
+        )
     add("envelope method=bogus", lambda: envelope(P, [0.0], method="bogus"), "method")
 
     # trajectories and waypoints
@@ -111,8 +133,12 @@ def _api_cases(tmp: Path) -> list[tuple[str, Callable[[], Any], tuple[str, ...]]
             if label in ("empty", "None") and col != "t":
                 continue  # None is "not given" only for optional columns; skip ambiguous
             args = {"t": t2, "angle": a2, "stiffness": k2, col: v}
-            add(f"Trajectory {col}={label}",
-                lambda a=args: Trajectory(a["t"], a["angle"], a["stiffness"]), col, "t")
+            add(
+                f"Trajectory {col}={label}",
+                lambda a=args: Trajectory(a["t"], a["angle"], a["stiffness"]),
+                col,
+                "t",
+            )
     add("Trajectory t not increasing", lambda: Trajectory([0.0, 0.0], a2, k2), "t")
     add("Trajectory p1 without p2", lambda: Trajectory(t2, a2, k2, p1=[1e3, 1e3]), "p1", "p2")
     add("Trajectory p1 nan", lambda: Trajectory(t2, a2, k2, p1=[NAN, 1.0], p2=[1.0, 1.0]), "p1")
@@ -121,13 +147,18 @@ def _api_cases(tmp: Path) -> list[tuple[str, Callable[[], Any], tuple[str, ...]]
             if label == "None" and col == "torque":
                 continue  # None torque means zero load: valid
             args = {"t": t2, "angle": a2, "stiffness": k2, "torque": None, col: v}
-            add(f"Waypoints {col}={label}",
-                lambda a=args: Waypoints(np.asarray(a["t"], dtype=object) if a["t"] is None
-                                         else a["t"], a["angle"], a["stiffness"], a["torque"]),
-                "waypoints")
+            add(
+                f"Waypoints {col}={label}",
+                lambda a=args: Waypoints(
+                    np.asarray(a["t"], dtype=object) if a["t"] is None else a["t"],
+                    a["angle"],
+                    a["stiffness"],
+                    a["torque"],
+                ),
+                "waypoints",
+            )
     add("Waypoints single", lambda: Waypoints([0.0], [0.0], [0.3]), "waypoints")
-    add("Waypoints.from_degrees nan", lambda: Waypoints.from_degrees(t2, [0.0, NAN], k2),
-        "angle")
+    add("Waypoints.from_degrees nan", lambda: Waypoints.from_degrees(t2, [0.0, NAN], k2), "angle")
     add("plan waypoints=str", lambda: plan(P, "wp.csv"), "waypoints")  # type: ignore[arg-type]
     add("plan params=None", lambda: plan(None, Waypoints(t2, a2, k2)), "params")  # type: ignore
 
@@ -171,22 +202,43 @@ def _api_cases(tmp: Path) -> list[tuple[str, Callable[[], Any], tuple[str, ...]]
     for label in ref_bad:
         f = files[f"ref:{label}"]
         add(f"Trajectory.from_csv {label}", lambda f=f: Trajectory.from_csv(f), "reference")
-    add("Trajectory.from_csv missing file", lambda: Trajectory.from_csv(tmp / "nope.csv"),
-        "reference")
+    add(
+        "Trajectory.from_csv missing file",
+        lambda: Trajectory.from_csv(tmp / "nope.csv"),
+        "reference",
+    )
 
     # parameters and TOML
     base = P.to_dict()
-    add("params_from_mapping unknown key", lambda: params_from_mapping(dict(base, bogus=1.0)),
-        "bogus")
+    add(
+        "params_from_mapping unknown key",
+        lambda: params_from_mapping(dict(base, bogus=1.0)),
+        "bogus",
+    )
     first = next(iter(base))
-    add("params_from_mapping missing key",
-        lambda: params_from_mapping({k: v for k, v in base.items() if k != first}), first)
-    add("params_from_mapping unknown table",
-        lambda: params_from_mapping(dict(base, extra={"a": 1})), "extra")
-    for label, v in [("nan", NAN), ("inf", INF), ("str", "1"), ("bool", True), ("None", None),
-                     ("list", [1.0])]:
-        add(f"params_from_mapping {first}={label}",
-            lambda v=v: params_from_mapping(dict(base, **{first: v})), first)
+    add(
+        "params_from_mapping missing key",
+        lambda: params_from_mapping({k: v for k, v in base.items() if k != first}),
+        first,
+    )
+    add(
+        "params_from_mapping unknown table",
+        lambda: params_from_mapping(dict(base, extra={"a": 1})),
+        "extra",
+    )
+    for label, v in [
+        ("nan", NAN),
+        ("inf", INF),
+        ("str", "1"),
+        ("bool", True),
+        ("None", None),
+        ("list", [1.0]),
+    ]:
+        add(
+            f"params_from_mapping {first}={label}",
+            lambda v=v: params_from_mapping(dict(base, **{first: v})),
+            first,
+        )
     add("params p_max_kpa negative", lambda: P.with_(p_max_kpa=-1.0), "p_max")
     add("params p_max_kpa nan", lambda: P.with_(p_max_kpa=NAN), "p_max")
     add("resolve_params unknown preset", lambda: resolve_params("no-such-preset"), "params")
@@ -200,8 +252,12 @@ def _api_cases(tmp: Path) -> list[tuple[str, Callable[[], Any], tuple[str, ...]]
         f = tmp / f"bad_{i}.toml"
         f.write_text(text)
         files[f"toml:{label}"] = f
-        field = {"unknown key": "bogus", "syntax": "params", "unknown table": "nonsense",
-                 "plant unknown key": "bogus"}[label]
+        field = {
+            "unknown key": "bogus",
+            "syntax": "params",
+            "unknown table": "nonsense",
+            "plant unknown key": "bogus",
+        }[label]
         if label.startswith("plant"):
             from hea_opt.sim.config import load_plant_config
 
@@ -209,8 +265,11 @@ def _api_cases(tmp: Path) -> list[tuple[str, Callable[[], Any], tuple[str, ...]]
         else:
             add(f"load_params {label}", lambda f=f: load_params(f), field)
     add("load_params missing file", lambda: load_params(tmp / "nope.toml"), "params")
-    add("plant_config_from_mapping unknown key",
-        lambda: plant_config_from_mapping({"bogus": 1}), "bogus")
+    add(
+        "plant_config_from_mapping unknown key",
+        lambda: plant_config_from_mapping({"bogus": 1}),
+        "bogus",
+    )
     add("plant_config_from_mapping dt=str", lambda: plant_config_from_mapping({"dt": "x"}), "dt")
 
     # the simulated plant
@@ -229,16 +288,26 @@ def _api_cases(tmp: Path) -> list[tuple[str, Callable[[], Any], tuple[str, ...]]
         add(f"check_outgoing p2={label}", lambda v=v: check_outgoing(0.0, v, 0.0, 3e5), "p2_cmd")
     cf = CommandFilter(SafetyConfig())
     for label, v in [("nan", NAN), ("inf", INF), ("str", "1"), ("None", None)]:
-        add(f"CommandFilter.apply p1={label}",
-            lambda v=v: cf.apply(PressureCommand(v, 0.0), 0.0), "p1_cmd")
-        add(f"CommandFilter.apply p2={label}",
-            lambda v=v: cf.apply(PressureCommand(0.0, v), 0.0), "p2_cmd")
+        add(
+            f"CommandFilter.apply p1={label}",
+            lambda v=v: cf.apply(PressureCommand(v, 0.0), 0.0),
+            "p1_cmd",
+        )
+        add(
+            f"CommandFilter.apply p2={label}",
+            lambda v=v: cf.apply(PressureCommand(0.0, v), 0.0),
+            "p2_cmd",
+        )
     for fld in ("p_min", "p_max", "timeout", "ramp_rate", "ramp_step"):
         for label, v in [("nan", NAN), ("inf", INF), ("str", "x"), ("None", None)]:
             if fld == "p_min" and label == "inf":
                 continue  # p_max <= p_min is caught as p_max
-            add(f"SafetyConfig {fld}={label}", lambda f=fld, v=v: SafetyConfig(**{f: v}),
-                f"safety.{fld}", "safety.p_max")
+            add(
+                f"SafetyConfig {fld}={label}",
+                lambda f=fld, v=v: SafetyConfig(**{f: v}),
+                f"safety.{fld}",
+                "safety.p_max",
+            )
     add("SafetyConfig p_min<0", lambda: SafetyConfig(p_min=-1.0), "safety.p_min")
     add("SafetyConfig p_max<=p_min", lambda: SafetyConfig(p_min=1e5, p_max=1e5), "safety.p_max")
     add("SafetyConfig slew nan", lambda: SafetyConfig(slew_rate=NAN), "slew_rate")
@@ -246,61 +315,120 @@ def _api_cases(tmp: Path) -> list[tuple[str, Callable[[], Any], tuple[str, ...]]
     add("SafetyConfig timeout 0", lambda: SafetyConfig(timeout=0.0), "timeout")
     add("SafetyConfig safe_state bogus", lambda: SafetyConfig(safe_state="limp"), "safe_state")
     for label, v in [("2 ms", 2), ("5000 ms", 5000), ("float", 100.0), ("bool", True)]:
-        add(f"SafetyConfig rig_watchdog_ms={label}",
-            lambda v=v: SafetyConfig(rig_watchdog_ms=v), "rig_watchdog_ms")
+        add(
+            f"SafetyConfig rig_watchdog_ms={label}",
+            lambda v=v: SafetyConfig(rig_watchdog_ms=v),
+            "rig_watchdog_ms",
+        )
 
     # URLs and drivers
-    for url in ["http://127.0.0.1:5000", "udp://127.0.0.1", "udp://:5000", "udp://h:0",
-                "udp://h:70000", "udp://h:abc", "", "sim://", "udp//h:1"]:
+    for url in [
+        "http://127.0.0.1:5000",
+        "udp://127.0.0.1",
+        "udp://:5000",
+        "udp://h:0",
+        "udp://h:70000",
+        "udp://h:abc",
+        "",
+        "sim://",
+        "udp//h:1",
+    ]:
         add(f"make_driver url={url!r}", lambda u=url: make_driver(u, P), "driver")
         if url.startswith("udp"):
             add(f"parse_udp_url {url!r}", lambda u=url: parse_udp_url(u), "driver")
-    add("SimDriver initial_pressures nan",
-        lambda: SimDriver(P, initial_pressures=(NAN, 0.0)), "p1_cmd")
-    add("SimDriver initial_pressures above p_max",
-        lambda: SimDriver(P, initial_pressures=(0.0, 1e6)), "p2_cmd")
+    add(
+        "SimDriver initial_pressures nan",
+        lambda: SimDriver(P, initial_pressures=(NAN, 0.0)),
+        "p1_cmd",
+    )
+    add(
+        "SimDriver initial_pressures above p_max",
+        lambda: SimDriver(P, initial_pressures=(0.0, 1e6)),
+        "p2_cmd",
+    )
 
     # controllers and the loop
-    add("make_controller name bogus",
-        lambda: make_controller("pid", P, rate_hz=100.0, horizon=10), "controller")
+    add(
+        "make_controller name bogus",
+        lambda: make_controller("pid", P, rate_hz=100.0, horizon=10),
+        "controller",
+    )
     for label, v in [("nan", NAN), ("0", 0.0), ("-1", -1.0), ("inf", INF), ("str", "100")]:
-        add(f"make_controller ltv rate_hz={label}",
-            lambda v=v: make_controller("ltv", P, rate_hz=v, horizon=10, jit=False), "rate")
+        add(
+            f"make_controller ltv rate_hz={label}",
+            lambda v=v: make_controller("ltv", P, rate_hz=v, horizon=10, jit=False),
+            "rate",
+        )
     for label, v in [("0", 0), ("1", 1), ("1.5", 1.5), ("bool", True), ("str", "10")]:
-        add(f"make_controller ltv horizon={label}",
+        add(
+            f"make_controller ltv horizon={label}",
             lambda v=v: make_controller("ltv", P, rate_hz=100.0, horizon=v, jit=False),
-            "horizon")
-    add("make_controller ltv unknown option",
-        lambda: make_controller("ltv", P, rate_hz=100.0, horizon=10, bogus=1), "bogus")
-    add("make_controller ltv backend bogus",
-        lambda: make_controller("ltv", P, rate_hz=100.0, horizon=10, backend="gurobi",
-                                jit=False), "backend")
-    add("make_controller ltv max_failures=0",
-        lambda: make_controller("ltv", P, rate_hz=100.0, horizon=10, max_failures=0,
-                                jit=False), "max_failures")
-    add("make_controller ltv w_angle=nan",
+            "horizon",
+        )
+    add(
+        "make_controller ltv unknown option",
+        lambda: make_controller("ltv", P, rate_hz=100.0, horizon=10, bogus=1),
+        "bogus",
+    )
+    add(
+        "make_controller ltv backend bogus",
+        lambda: make_controller("ltv", P, rate_hz=100.0, horizon=10, backend="gurobi", jit=False),
+        "backend",
+    )
+    add(
+        "make_controller ltv max_failures=0",
+        lambda: make_controller("ltv", P, rate_hz=100.0, horizon=10, max_failures=0, jit=False),
+        "max_failures",
+    )
+    add(
+        "make_controller ltv w_angle=nan",
         lambda: make_controller("ltv", P, rate_hz=100.0, horizon=10, w_angle=NAN, jit=False),
-        "w_angle")
+        "w_angle",
+    )
 
     from hea_opt.control.base import FeedforwardController
 
     ref = Trajectory(np.array(t2), np.array(a2), np.array(k2))
-    for label, v in [("nan", NAN), ("0", 0.0), ("-1", -1.0), ("inf", INF), ("str", "100"),
-                     ("None", None)]:
-        add(f"run_closed_loop rate_hz={label}",
+    for label, v in [
+        ("nan", NAN),
+        ("0", 0.0),
+        ("-1", -1.0),
+        ("inf", INF),
+        ("str", "100"),
+        ("None", None),
+    ]:
+        add(
+            f"run_closed_loop rate_hz={label}",
             lambda v=v: run_closed_loop(SimDriver(P), FeedforwardController(P), ref, rate_hz=v),
-            "rate")
+            "rate",
+        )
     for label, v in [("nan", NAN), ("0", 0.0), ("-1", -1.0), ("inf", INF), ("str", "1")]:
-        add(f"run_closed_loop duration={label}",
-            lambda v=v: run_closed_loop(SimDriver(P), FeedforwardController(P), ref,
-                                        rate_hz=100.0, duration=v), "duration")
+        add(
+            f"run_closed_loop duration={label}",
+            lambda v=v: run_closed_loop(
+                SimDriver(P), FeedforwardController(P), ref, rate_hz=100.0, duration=v
+            ),
+            "duration",
+        )
     for label, v in [("0", 0), ("1.5", 1.5), ("bool", True), ("str", "5")]:
-        add(f"run_closed_loop horizon={label}",
-            lambda v=v: run_closed_loop(SimDriver(P), FeedforwardController(P), ref,
-                                        rate_hz=100.0, horizon=v), "horizon")
-    add("run_closed_loop log in a missing folder",
-        lambda: run_closed_loop(SimDriver(P), FeedforwardController(P), ref, rate_hz=100.0,
-                                log_path=tmp / "no" / "such" / "run.csv"), "log")
+        add(
+            f"run_closed_loop horizon={label}",
+            lambda v=v: run_closed_loop(
+                SimDriver(P), FeedforwardController(P), ref, rate_hz=100.0, horizon=v
+            ),
+            "horizon",
+        )
+    add(
+        "run_closed_loop log in a missing folder",
+        lambda: run_closed_loop(
+            SimDriver(P),
+            FeedforwardController(P),
+            ref,
+            rate_hz=100.0,
+            log_path=tmp / "no" / "such" / "run.csv",
+        ),
+        "log",
+    )
     clk = FakeClock()
     add("FakeClock t0 nan", lambda: FakeClock(NAN), "t0")
     add("FakeClock advance -1", lambda: clk.advance(-1.0), "dt")
@@ -336,8 +464,11 @@ def _cli_cases(tmp: Path) -> list[tuple[str, list[str], tuple[str, ...], list[Pa
     good_ref.write_text("t_s,angle_deg,stiffness_nm_per_rad\n0,0,0.3\n0.2,5,0.3\n")
     tomls = {
         "unknown key": (P.to_toml() + "bogus = 1.0\n", "bogus"),
-        "missing key": ("\n".join(line for line in P.to_toml().splitlines()
-                                  if not line.startswith("k1")) + "\n", "k1"),
+        "missing key": (
+            "\n".join(line for line in P.to_toml().splitlines() if not line.startswith("k1"))
+            + "\n",
+            "k1",
+        ),
         "nan value": (P.to_toml().replace("k1 =", "k1 = nan #", 1), "k1"),
         "string value": (P.to_toml().replace("k1 =", 'k1 = "x" #', 1), "k1"),
         "unknown table": (P.to_toml() + "\n[nonsense]\na = 1\n", "nonsense"),
@@ -379,21 +510,27 @@ def _cli_cases(tmp: Path) -> list[tuple[str, list[str], tuple[str, ...], list[Pa
             paths.append(p)
         return args, paths
 
-    def add(cmd: list[str], base: list[str], bad: list[str], fields: tuple[str, ...],
-            out_opts: tuple[tuple[str, str], ...] = ()) -> None:
+    def add(
+        cmd: list[str],
+        base: list[str],
+        bad: list[str],
+        fields: tuple[str, ...],
+        out_opts: tuple[tuple[str, str], ...] = (),
+    ) -> None:
         extra, paths = outs(*out_opts)  # type: ignore[arg-type]
         argv = cmd + base + bad + extra
         name = " ".join(cmd + bad).replace(str(tmp), "<tmp>")
         cases.append((name, argv, fields, paths))
 
-    bad_numbers = [("nan", "nan"), ("inf", "inf"), ("-inf", "-inf"), ("word", "abc"),
-                   ("empty", "")]
+    bad_numbers = [("nan", "nan"), ("inf", "inf"), ("-inf", "-inf"), ("word", "abc"), ("empty", "")]
     params_bad: list[tuple[list[str], tuple[str, ...]]] = [
         (["--params", "no-such-preset"], ("params",)),
         (["--params", str(tmp / "nope.toml")], ("params",)),
     ] + [(["--params", str(f)], (field,)) for f, field in toml_files.values()]
     pmax_bad = [(["--p-max", v], ("p-max", "p_max")) for _, v in bad_numbers] + [
-        (["--p-max", "-10"], ("p-max", "p_max")), (["--p-max", "0"], ("p-max", "p_max"))]
+        (["--p-max", "-10"], ("p-max", "p_max")),
+        (["--p-max", "0"], ("p-max", "p_max")),
+    ]
     plant_params_bad = [
         (["--plant-params", str(plant_bad)], ("bogus",)),
         (["--plant-params", str(plant_bad_type)], ("dt",)),
@@ -420,8 +557,17 @@ def _cli_cases(tmp: Path) -> list[tuple[str, list[str], tuple[str, ...], list[Pa
     # envelope
     env = ["envelope"]
     eo = (("--plot", "png"), ("--csv", "csv"))
-    for v in ["nan:10:1", "0:inf:1", "0:10:0", "0:10:-1", "10:0:1", "a:b:c", "0:10", "",
-              "0:1e12:1e-6"]:
+    for v in [
+        "nan:10:1",
+        "0:inf:1",
+        "0:10:0",
+        "0:10:-1",
+        "10:0:1",
+        "a:b:c",
+        "0:10",
+        "",
+        "0:1e12:1e-6",
+    ]:
         add(env, [], ["--angles", v], ("angles",), eo)
     for _, v in bad_numbers:
         add(env, [], ["--torque", v], ("torque",), eo)
@@ -438,8 +584,12 @@ def _cli_cases(tmp: Path) -> list[tuple[str, list[str], tuple[str, ...], list[Pa
     sim = ["simulate"]
     so = (("--log", "csv"), ("--plot", "png"))
     sbase2 = {"--p1": "100", "--p2": "100", "--duration": "0.1"}
-    for opt, field in (("--p1", "p1"), ("--p2", "p2"), ("--duration", "duration"),
-                       ("--theta0", "theta0")):
+    for opt, field in (
+        ("--p1", "p1"),
+        ("--p2", "p2"),
+        ("--duration", "duration"),
+        ("--theta0", "theta0"),
+    ):
         # (a command above p_max is accepted and reported as applied clamped: by design)
         vals = bad_numbers + ([("negative", "-5")] if opt != "--theta0" else [("huge", "1e6")])
         if opt == "--duration":
@@ -508,8 +658,15 @@ def _cli_cases(tmp: Path) -> list[tuple[str, list[str], tuple[str, ...], list[Pa
     add(rn, ["--reference", str(tmp / "nope.csv")], [], ("reference",), ro)
     add(rn, [], [], ("reference",), ro)
     add(rn, refa, ["--controller", "pid"], ("controller",), ro)
-    for url in ["http://127.0.0.1:5000", "udp://127.0.0.1", "udp://h:0", "udp://h:70000",
-                "udp://h:abc", "", "simulator"]:
+    for url in [
+        "http://127.0.0.1:5000",
+        "udp://127.0.0.1",
+        "udp://h:0",
+        "udp://h:70000",
+        "udp://h:abc",
+        "",
+        "simulator",
+    ]:
         add(rn, refa, ["--driver", url], ("driver",), ro)
     for opt, field, extra in (
         ("--duration", "duration", ["0", "-1"]),
@@ -545,10 +702,14 @@ def _cli_cases(tmp: Path) -> list[tuple[str, list[str], tuple[str, ...], list[Pa
     for url in ["http://127.0.0.1:5000", "udp://127.0.0.1", "udp://h:0", "", "simulator"]:
         add(st, [], ["--driver", url], ("driver",))
     add(st, [], [], ("driver",))
-    for opt, field in (("--pressure-kpa", "pressure"), ("--watchdog-ms", "watchdog"),
-                       ("--timeout-ms", "timeout")):
-        for v in [b for _, b in bad_numbers] + ["-5", "0"] + (["1e9"] if opt ==
-                                                               "--pressure-kpa" else []):
+    for opt, field in (
+        ("--pressure-kpa", "pressure"),
+        ("--watchdog-ms", "watchdog"),
+        ("--timeout-ms", "timeout"),
+    ):
+        for v in (
+            [b for _, b in bad_numbers] + ["-5", "0"] + (["1e9"] if opt == "--pressure-kpa" else [])
+        ):
             add(st, ["--driver", "sim"], [opt, v], (field,))
     for bad, fields in params_bad:
         add(st, ["--driver", "sim"], bad, fields)
@@ -596,12 +757,16 @@ def _run_cli(argv: list[str], timeout: float | None = None) -> tuple[int | None,
     if th.is_alive():  # left running as a daemon thread; reported as not refused
         return None, out.getvalue(), err.getvalue()
     rc = box.get("rc")
-    return rc if isinstance(rc, int) else -1, out.getvalue(), err.getvalue() + (
-        "" if isinstance(rc, int) else f"\n<escaped: {rc}>")
+    return (
+        rc if isinstance(rc, int) else -1,
+        out.getvalue(),
+        err.getvalue() + ("" if isinstance(rc, int) else f"\n<escaped: {rc}>"),
+    )
 
 
-def _check_cli(argv: list[str], fields: tuple[str, ...], paths: list[Path],
-               timeout: float | None) -> str | None:
+def _check_cli(
+    argv: list[str], fields: tuple[str, ...], paths: list[Path], timeout: float | None
+) -> str | None:
     rc, _out, err = _run_cli(argv, timeout)
     why = []
     if rc is None:
@@ -623,8 +788,12 @@ def _check_cli(argv: list[str], fields: tuple[str, ...], paths: list[Path],
     return None
 
 
-def bad_inputs(quick: bool = True, *, only: set[str] | None = None,
-               skip: set[str] | frozenset[str] = frozenset()) -> dict[str, Any]:
+def bad_inputs(
+    quick: bool = True,
+    *,
+    only: set[str] | None = None,
+    skip: set[str] | frozenset[str] = frozenset(),
+) -> dict[str, Any]:
     """Try every bad input (or those named in ``only``, minus ``skip``).
 
     Case names are ``"API <call>"`` and ``"CLI <command and bad option>"`` (temporary
@@ -661,12 +830,13 @@ def bad_inputs(quick: bool = True, *, only: set[str] | None = None,
                 ok += 1
             else:
                 failed.append(f"{key}: {why}")
-        _say(f"bad inputs: {tried} tried ({len(api)} API, {len(cli)} CLI cases defined), "
-             f"{ok} refused naming the field")
+        _say(
+            f"bad inputs: {tried} tried ({len(api)} API, {len(cli)} CLI cases defined), "
+            f"{ok} refused naming the field"
+        )
     for f in failed:
         print(f"[reliability] NOT REFUSED AS PROMISED: {f}", file=sys.stderr)
-    return {"bad_inputs_tried": tried, "bad_inputs_refused_named": ok,
-            "bad_inputs_failed": failed}
+    return {"bad_inputs_tried": tried, "bad_inputs_refused_named": ok, "bad_inputs_failed": failed}
 
 
 # ---------------------------------------------------------------------------
@@ -701,8 +871,14 @@ def _parse_log(path: Path) -> tuple[int, str | None]:
 class _Injecting:
     """Wraps a controller; at cycle ``at`` runs ``inject()`` or replaces the output."""
 
-    def __init__(self, inner: Any, at: int, inject: Callable[[], None] | None = None,
-                 output: Callable[[Any], Any] | None = None, every: bool = False) -> None:
+    def __init__(
+        self,
+        inner: Any,
+        at: int,
+        inject: Callable[[], None] | None = None,
+        output: Callable[[Any], Any] | None = None,
+        every: bool = False,
+    ) -> None:
         self.inner, self.at, self.inject, self.output, self.every = inner, at, inject, output, every
         self.k = 0
 
@@ -725,8 +901,9 @@ def _reference(duration: float) -> Any:
     from hea_opt.trajectory import Trajectory
 
     t = np.linspace(0.0, duration, int(duration * 20) + 1)
-    return Trajectory(t, np.radians(40.0 * np.sin(2 * np.pi * t / 2.0)),
-                      0.25 + 0.1 * np.sin(2 * np.pi * t / 3.0))
+    return Trajectory(
+        t, np.radians(40.0 * np.sin(2 * np.pi * t / 2.0)), 0.25 + 0.1 * np.sin(2 * np.pi * t / 3.0)
+    )
 
 
 def _controller_faults() -> dict[str, Any]:
@@ -745,7 +922,9 @@ def _controller_faults() -> dict[str, Any]:
 
     return {
         "controller out-of-range pressure": (
-            lambda c: _Injecting(c, 10, output=out_of_range, every=True), "complete"),
+            lambda c: _Injecting(c, 10, output=out_of_range, every=True),
+            "complete",
+        ),
         "controller exception": (lambda c: _Injecting(c, 10, inject=boom), "raise"),
         "controller NaN output": (lambda c: _Injecting(c, 10, output=nan_out), "raise"),
     }
@@ -788,9 +967,15 @@ def _fault_cases() -> list[tuple[str, Callable[[Path], str | None]]]:
                 raise OSError("injected write error")
             super()._transmit(mode, p1, p2, watchdog_ms)
 
-    def run_case(driver: Any, controller: Any, log: Path, expect: str,
-                 commands: Callable[[], list[tuple[float, float]]],
-                 safe: Callable[[], str | None], latched: bool) -> str | None:
+    def run_case(
+        driver: Any,
+        controller: Any,
+        log: Path,
+        expect: str,
+        commands: Callable[[], list[tuple[float, float]]],
+        safe: Callable[[], str | None],
+        latched: bool,
+    ) -> str | None:
         done = [0]
 
         def progress(i: int, n: int) -> None:
@@ -799,8 +984,9 @@ def _fault_cases() -> list[tuple[str, Callable[[Path], str | None]]]:
         why: list[str] = []
         res = None
         try:
-            res = run_closed_loop(driver, controller, REF, rate_hz=RATE, horizon=10,
-                                  log_path=log, progress=progress)
+            res = run_closed_loop(
+                driver, controller, REF, rate_hz=RATE, horizon=10, log_path=log, progress=progress
+            )
             if expect == "raise":
                 why.append("the run completed; the fault was not seen")
             elif expect != res.outcome:
@@ -822,8 +1008,11 @@ def _fault_cases() -> list[tuple[str, Callable[[Path], str | None]]]:
             why.append(f"log rows {rows} != cycles completed {done[0]}")
         if done[0] < 5:
             why.append(f"only {done[0]} cycles before the fault")
-        bad = [c for c in commands()
-               if not all(math.isfinite(v) and P.p_min <= v <= P.p_max for v in c)]
+        bad = [
+            c
+            for c in commands()
+            if not all(math.isfinite(v) and P.p_min <= v <= P.p_max for v in c)
+        ]
         if bad:
             why.append(f"{len(bad)} commands non-finite or out of range reached the plant/rig")
         s = safe()
@@ -850,8 +1039,12 @@ def _fault_cases() -> list[tuple[str, Callable[[Path], str | None]]]:
     def sim_case(kind: str, policy: str) -> Callable[[Path], str | None]:
         def go(log: Path) -> str | None:
             plant = IdealPlant(P)
-            d = FlakySim(P, plant=plant, clock=FakeClock(5.0),
-                         safety=SafetyConfig.from_params(P, safe_state=policy))
+            d = FlakySim(
+                P,
+                plant=plant,
+                clock=FakeClock(5.0),
+                safety=SafetyConfig.from_params(P, safe_state=policy),
+            )
             ctl: Any = FeedforwardController(P)
             latched, expect = True, "raise"
             seen_before: list[tuple[float, float]] = []
@@ -860,26 +1053,37 @@ def _fault_cases() -> list[tuple[str, Callable[[Path], str | None]]]:
             elif kind == "NaN sensors":
                 ctl = _Injecting(ctl, 20, inject=lambda: setattr(plant, "nan_sensors", True))
             elif kind == "write errors":
+
                 def cut() -> None:
                     seen_before.append(d.command)
                     d.write_error = True
+
                 ctl = _Injecting(ctl, 20, inject=cut)
             elif kind in _controller_faults():
                 wrap, expect = _controller_faults()[kind]
                 ctl, latched = wrap(ctl), False
             elif kind.startswith("solver failure"):
                 status, x = ("solved", "nan") if "NaN" in kind else ("primal infeasible", "huge")
-                ctl = make_controller("ltv", P, rate_hz=RATE, horizon=10, jit=False,
-                                      backend=FailingBackend(status=status, x=x,
-                                                             fail_on=lambda i: i > 10))
+                ctl = make_controller(
+                    "ltv",
+                    P,
+                    rate_hz=RATE,
+                    horizon=10,
+                    jit=False,
+                    backend=FailingBackend(status=status, x=x, fail_on=lambda i: i > 10),
+                )
                 latched, expect = False, "controller-fault"
+
             def safe() -> str | None:
                 want_vent = (P.p_min, P.p_min)
                 if kind == "write errors":
                     # nothing can reach the simulated plant any more (it has no watchdog of
                     # its own): it must still hold the last command that got through
-                    return None if d.command == seen_before[-1] else (
-                        f"plant commanded {d.command}, not {seen_before[-1]}")
+                    return (
+                        None
+                        if d.command == seen_before[-1]
+                        else (f"plant commanded {d.command}, not {seen_before[-1]}")
+                    )
                 if policy == "vent" and d.command != want_vent:
                     return f"plant commanded {d.command}, not vented"
                 if policy == "hold" and d.command != (d._applied or want_vent):
@@ -887,10 +1091,17 @@ def _fault_cases() -> list[tuple[str, Callable[[Path], str | None]]]:
                 return None
 
             return run_case(d, ctl, log, expect, lambda: list(plant.commands), safe, latched)
+
         return go
 
-    sim_kinds = ["frames stop", "NaN sensors", "write errors", *_controller_faults(),
-                 "solver failure (solved with NaN)", "solver failure (infeasible, huge x)"]
+    sim_kinds = [
+        "frames stop",
+        "NaN sensors",
+        "write errors",
+        *_controller_faults(),
+        "solver failure (solved with NaN)",
+        "solver failure (infeasible, huge x)",
+    ]
     for kind in sim_kinds:
         cases.append((f"sim/vent: {kind}", sim_case(kind, "vent")))
     for kind in ("frames stop", "controller exception"):
@@ -901,13 +1112,20 @@ def _fault_cases() -> list[tuple[str, Callable[[Path], str | None]]]:
         def go(log: Path) -> str | None:
             clock = FakeClock(100.0)
             tr = FakeTransport(P, clock)
-            d = UdpDriver("fake", 1, P, clock=clock, transport=tr,
-                          safety=SafetyConfig.from_params(P, safe_state=policy))
+            d = UdpDriver(
+                "fake",
+                1,
+                P,
+                clock=clock,
+                transport=tr,
+                safety=SafetyConfig.from_params(P, safe_state=policy),
+            )
             ctl: Any = FeedforwardController(P)
             latched, expect = True, "raise"
 
             def stale(reply: bytes) -> bytes:
                 import dataclasses
+
                 st = unpack_state(reply)
                 return pack_state(dataclasses.replace(st, seq_echo=max(st.seq_echo - 3, 0)))
 
@@ -918,15 +1136,21 @@ def _fault_cases() -> list[tuple[str, Callable[[Path], str | None]]]:
             elif kind == "stale sequence numbers":
                 ctl = _Injecting(ctl, 20, inject=lambda: setattr(tr, "mutate", stale))
             elif kind == "write errors":
-                ctl = _Injecting(ctl, 20,
-                                 inject=lambda: setattr(tr, "write_error", OSError("ENETDOWN")))
+                ctl = _Injecting(
+                    ctl, 20, inject=lambda: setattr(tr, "write_error", OSError("ENETDOWN"))
+                )
             elif kind in _controller_faults():
                 wrap, expect = _controller_faults()[kind]
                 ctl, latched = wrap(ctl), False
             elif kind.startswith("solver failure"):
-                ctl = make_controller("ltv", P, rate_hz=RATE, horizon=10, jit=False,
-                                      backend=FailingBackend(status="solved", x="nan",
-                                                             fail_on=lambda i: i > 10))
+                ctl = make_controller(
+                    "ltv",
+                    P,
+                    rate_hz=RATE,
+                    horizon=10,
+                    jit=False,
+                    backend=FailingBackend(status="solved", x="nan", fail_on=lambda i: i > 10),
+                )
                 latched, expect = False, "controller-fault"
 
             def commands() -> list[tuple[float, float]]:
@@ -946,10 +1170,17 @@ def _fault_cases() -> list[tuple[str, Callable[[Path], str | None]]]:
                 return None
 
             return run_case(d, ctl, log, expect, commands, safe, latched)
+
         return go
 
-    udp_kinds = ["frames stop", "NaN sensors", "stale sequence numbers", "write errors",
-                 *_controller_faults(), "solver failure (solved with NaN)"]
+    udp_kinds = [
+        "frames stop",
+        "NaN sensors",
+        "stale sequence numbers",
+        "write errors",
+        *_controller_faults(),
+        "solver failure (solved with NaN)",
+    ]
     for kind in udp_kinds:
         cases.append((f"udp-fake/ramp: {kind}", udp_case(kind, "ramp")))
     for kind in ("frames stop", "NaN sensors", "controller exception"):
@@ -963,8 +1194,9 @@ def _fault_cases() -> list[tuple[str, Callable[[Path], str | None]]]:
             plant = IdealPlant(P)
             emu = Emulator(P, plant=plant, port=0).start()
             try:
-                d = UdpDriver("127.0.0.1", emu.port, P,
-                              safety=SafetyConfig.from_params(P, safe_state="vent"))
+                d = UdpDriver(
+                    "127.0.0.1", emu.port, P, safety=SafetyConfig.from_params(P, safe_state="vent")
+                )
                 sent: list[tuple[float, float]] = []
                 ctl: Any = FeedforwardController(P)
                 if kind == "NaN sensors":
@@ -1002,6 +1234,7 @@ def _fault_cases() -> list[tuple[str, Callable[[Path], str | None]]]:
                     return run_case(d, ctl, log, expect, commands, safe, latched)
             finally:
                 emu.stop()
+
         return go
 
     for kind in ("NaN sensors", "frames stop", "controller exception"):
@@ -1033,8 +1266,12 @@ def faults(quick: bool = True) -> dict[str, Any]:
                 print(f"[reliability] FAULT NOT SAFE/LOGGED: {name}: {why}", file=sys.stderr)
     logging.getLogger("hea_opt").setLevel(logging.NOTSET)
     _say(f"faults: {ok}/{len(cases)} safe and logged")
-    return {"faults_injected": len(cases), "fault_kinds": kinds, "faults_safe_and_logged": ok,
-            "faults_failed": failed}
+    return {
+        "faults_injected": len(cases),
+        "fault_kinds": kinds,
+        "faults_safe_and_logged": ok,
+        "faults_failed": failed,
+    }
 
 
 # ---------------------------------------------------------------------------
@@ -1044,7 +1281,10 @@ def _start_emulator() -> tuple[subprocess.Popen[str], int]:
     env = dict(os.environ, PYTHONUNBUFFERED="1")
     proc = subprocess.Popen(
         [sys.executable, "-m", "hea_opt.cli.main", "rig-emulator", "--port", "0"],
-        stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True, env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.DEVNULL,
+        text=True,
+        env=env,
     )
     line = proc.stdout.readline() if proc.stdout is not None else ""
     if "port" not in line:
@@ -1081,16 +1321,24 @@ def emulator_run(quick: bool) -> dict[str, Any]:
     ctl = make_controller("ltv", P, rate_hz=rate, horizon=horizon, jit=False)
     safety = SafetyConfig.from_params(P, rig_watchdog_ms=100)
     proc, port = _start_emulator()
-    _say(f"long run: emulator on port {port}, LTV-MPC N={horizon} at {rate:g} Hz for "
-         f"{duration:g} s")
+    _say(
+        f"long run: emulator on port {port}, LTV-MPC N={horizon} at {rate:g} Hz for {duration:g} s"
+    )
     try:
         with tempfile.TemporaryDirectory(prefix="hea_rel_long_") as d:
             log = Path(d) / "long.csv"
             drv = UdpDriver("127.0.0.1", port, P, safety=safety)
             t0 = time.perf_counter()
             with drv:
-                res = run_closed_loop(drv, ctl, _long_reference(duration), rate_hz=rate,
-                                      duration=duration, horizon=horizon, log_path=log)
+                res = run_closed_loop(
+                    drv,
+                    ctl,
+                    _long_reference(duration),
+                    rate_hz=rate,
+                    duration=duration,
+                    horizon=horizon,
+                    log_path=log,
+                )
             wall = time.perf_counter() - t0
             data = read_run_log(log)
     finally:
@@ -1103,22 +1351,34 @@ def emulator_run(quick: bool) -> dict[str, Any]:
     t = np.array(data["t_s"], dtype=float)
     p1 = np.array(data["p1_cmd_kpa"], dtype=float) * 1e3
     p2 = np.array(data["p2_cmd_kpa"], dtype=float) * 1e3
+    # The slew limit is a rate in real time: the filter limits each step by the time
+    # since the previous write, which the run records (t_sent). The log's t_s is the
+    # scheduled cycle time; against it a late cycle looks like a violation, so that
+    # count is reported too, separately.
+    if res.t_sent is None:
+        raise RuntimeError("run result without send times")
+    n = min(t.size, res.t_sent.size)
+    t_write = res.t_sent[:n]
     lo, hi = safety.p_min, safety.p_max
     tol = 1e-6 * hi  # the log holds 9 significant digits
     violations = 0
+    over_schedule = 0
     for p in (p1, p2):
         violations += int(np.sum(~np.isfinite(p)))
         violations += int(np.sum((p < lo - tol) | (p > hi + tol)))
-        dt = np.diff(t)
-        dp = np.abs(np.diff(p))
-        violations += int(np.sum(dp > safety.slew_rate * dt + tol))
+        dp = np.abs(np.diff(p[:n]))
+        violations += int(np.sum(dp > safety.slew_rate * np.diff(t_write) + tol))
+        over_schedule += int(np.sum(dp > safety.slew_rate * np.diff(t[:n]) + tol))
     s = res.summary()
-    _say(f"long run: {res.cycles} cycles in {wall:.1f} s wall, outcome {res.outcome}, "
-         f"{violations} violations, overruns {s['overrun_pct']:.3f} %, "
-         f"solve median {s['solve_ms_median']:.3f} ms, fallbacks {res.fallbacks}")
+    _say(
+        f"long run: {res.cycles} cycles in {wall:.1f} s wall, outcome {res.outcome}, "
+        f"{violations} violations, overruns {s['overrun_pct']:.3f} %, "
+        f"solve median {s['solve_ms_median']:.3f} ms, fallbacks {res.fallbacks}"
+    )
     return {
         "emulator_run_s": float(t[-1] + 1.0 / rate) if t.size else 0.0,
         "emulator_constraint_violations": violations,
+        "emulator_slew_steps_over_schedule": over_schedule,
         "emulator_overrun_pct": float(s["overrun_pct"]),
         "emulator_cycles": res.cycles,
         "emulator_controller": f"ltv (N={horizon}, jit off)",

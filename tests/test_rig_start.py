@@ -48,3 +48,20 @@ def test_start_pressures_from_the_reference() -> None:
     assert p1 / 1e3 == pytest.approx(120.8, abs=0.05) and p2 / 1e3 == pytest.approx(189.3, abs=0.05)
     too_far = Trajectory(t, np.radians([90.0, 0.0]), np.array([0.0, 0.2]))  # needs 308 kPa
     assert max(start_pressures(PAPER, too_far)) == PAPER.p_max
+
+
+def test_run_records_send_times_on_the_schedule_with_a_fake_clock() -> None:
+    from hea_opt.control.base import FeedforwardController
+    from hea_opt.rig.clock import FakeClock
+    from hea_opt.rig.loop import run_closed_loop
+
+    clock = FakeClock(0.0)
+    drv = SimDriver(PAPER, clock=clock)
+    ref = Trajectory(np.array([0.0, 1.0]), np.zeros(2), np.full(2, 0.2))
+    with drv:
+        res = run_closed_loop(
+            drv, FeedforwardController(PAPER), ref, rate_hz=50.0, duration=0.2, clock=clock
+        )
+    assert res.t_sent is not None
+    # simulated time does not move while the loop computes: sent exactly on schedule
+    np.testing.assert_allclose(res.t_sent, np.arange(10) / 50.0, atol=1e-12)

@@ -43,7 +43,9 @@ class RunResult:
     """What a closed-loop run did. Arrays are SI (rad, Pa, s), one entry per cycle.
 
     ``status`` holds each cycle's controller status; ``jitter`` the wake-up lateness
-    of each cycle [s]; ``outcome`` is ``complete``, ``fault``, ``controller-fault``
+    of each cycle [s]; ``t_sent`` the loop clock's time right after each command was
+    written, relative to the run's start [s] (the slew limit acts on these times, the
+    log's ``t_s`` is the schedule); ``outcome`` is ``complete``, ``fault``, ``controller-fault``
     or ``interrupted``; ``error`` the one-line reason when not complete.
     """
 
@@ -68,6 +70,7 @@ class RunResult:
     error: str | None = None
     p_min: float = 0.0
     p_max: float = math.nan
+    t_sent: Array | None = None
     log_path: Path | None = None
     extra: dict[str, Any] = field(default_factory=dict)
 
@@ -129,6 +132,7 @@ class _Recorder:
         self.cols: dict[str, list[float]] = {c: [] for c in COLUMNS if c != "status"}
         self.status: list[str] = []
         self.jitter: list[float] = []
+        self.t_sent: list[float] = []
 
 
 def run_closed_loop(
@@ -200,6 +204,7 @@ def run_closed_loop(
                 out = controller.step(state, window)
                 solve = time.perf_counter() - ts
                 sent = driver.write(PressureCommand(out.p1, out.p2))
+                rec.t_sent.append(clk.now() - t0)
                 row = (
                     k * period,
                     math.degrees(float(window.angle[0])),
@@ -284,6 +289,7 @@ def _result(
         solve_time=c["solve_ms"] / 1e3,
         status=rec.status,
         jitter=np.asarray(rec.jitter[: len(rec.status)], dtype=float),
+        t_sent=np.asarray(rec.t_sent[: len(rec.status)], dtype=float),
         overruns=box["overruns"],
         skipped=box["skipped"],
         fallbacks=box["fallbacks"],

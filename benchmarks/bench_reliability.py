@@ -627,7 +627,7 @@ def _cli_cases(tmp: Path) -> list[tuple[str, list[str], tuple[str, ...], list[Pa
     # plan
     pl = ["plan"]
     plo = (("--out", "csv"), ("--plot", "png"))
-    for label, f in csv_files.items():
+    for _label, f in csv_files.items():
         add(pl, [str(f)], [], ("waypoints",), plo)
     add(pl, [str(tmp / "nope.csv")], [], ("waypoints",), plo)
     wpa = [str(good_wp)]
@@ -653,7 +653,7 @@ def _cli_cases(tmp: Path) -> list[tuple[str, list[str], tuple[str, ...], list[Pa
     rn = ["run"]
     ro = (("--log", "csv"), ("--plot", "png"))
     refa = ["--reference", str(good_ref)]
-    for label, f in csv_files.items():
+    for _label, f in csv_files.items():
         add(rn, ["--reference", str(f)], [], ("reference",), ro)
     add(rn, ["--reference", str(tmp / "nope.csv")], [], ("reference",), ro)
     add(rn, [], [], ("reference",), ro)

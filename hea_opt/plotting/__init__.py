@@ -1,1 +1,4 @@
-"""Figures. Every function takes data and returns a matplotlib Figure; matplotlib is imported lazily."""
+"""Figures.
+
+Every function takes data and returns a matplotlib Figure; matplotlib is imported lazily.
+"""

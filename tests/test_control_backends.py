@@ -1,4 +1,5 @@
-"""QP backends: OSQP and qrqp solve the same condensed QP; status mapping by name."""
+"""QP backends: OSQP and qrqp solve the same condensed QP; status mapping by name; the
+NMPC's NLP solved by IPOPT and by converged SQP is one optimum."""
 
 from __future__ import annotations
 
@@ -59,3 +60,24 @@ def test_unknown_backend_status_becomes_fallback() -> None:
     out = ctrl.step(JointState(t=0.0, angle=0.0, p1=p1, p2=p2), ref.window(0.0, 10, DT))
     assert out.fallback and out.status is Status.NUMERICAL_ERROR
     assert math.isfinite(out.p1) and math.isfinite(out.p2)
+
+
+def test_nmpc_ipopt_and_converged_sqp_find_the_same_optimum() -> None:
+    """The NLP solved by IPOPT and by SQP iterations on condensed QPs: one optimum."""
+    from hea_opt.control.backends import OsqpBackend
+
+    t = np.arange(0.0, 1.0 + DT / 2, DT)
+    ref = Trajectory(t, np.radians(20.0) * np.minimum(t / 0.5, 1.0), np.full(t.size, 0.2))
+    p1, p2 = (float(v) for v in inverse_pressures(P, 0.0, 0.3))
+    s = JointState(t=0.0, angle=0.02, p1=p1, p2=p2)
+    ip = Nmpc(P, rate_hz=1 / DT, horizon=N, jit=False, mode="ipopt", deadline=60.0)
+    sq = Nmpc(P, rate_hz=1 / DT, horizon=N, jit=False, mode="sqp", sqp_max_iter=50,
+              sqp_tol=1e-9, deadline=60.0,
+              backend=OsqpBackend(eps_abs=1e-9, eps_rel=1e-9, max_iter=200000))
+    a = ip.step(s, ref.window(0.0, N, DT))
+    b = sq.step(s, ref.window(0.0, N, DT))
+    assert a.status is Status.OPTIMAL and b.status is Status.OPTIMAL
+    assert ip.diagnostics.plan is not None and sq.diagnostics.plan is not None
+    diff = np.abs(ip.diagnostics.plan - sq.diagnostics.plan).max()
+    assert np.ptp(ip.diagnostics.plan) > 2e4  # a real move
+    assert diff < TOL["mpc_nlp_pa"]

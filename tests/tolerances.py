@@ -100,4 +100,7 @@ TOL = {
     # qrqp (active set, exact) vs OSQP at eps 1e-7 on the same condensed QP [Pa]; the QP's
     # condition (about 1e5) times eps in bar bounds it near 1 kPa, measured 6 Pa
     "mpc_qp_backends_pa": 100.0,
+    # NMPC's NLP: IPOPT (tol 1e-8) vs SQP to convergence on OSQP at eps 1e-9 [Pa]
+    # (measured 0.01 Pa)
+    "mpc_nlp_pa": 1.0,
 }

@@ -363,7 +363,7 @@ class CondensedQp:
         H[:nv, :nv] = Hvv
         H[nv, nv] = scale * eps
         H[nv + 1, nv + 1] = scale * eps
-        q = ca.vertcat(qv, scale * rho, scale * rho)
+        q = ca.vertcat(qv, rho / n, rho / n)  # the docstring's cost: 1/N (... + rho s)
         A = ca.SX(ca.DM(self._A_const))
         c = self.con_steps
         for i, k in enumerate(c):

@@ -19,6 +19,7 @@ see :meth:`PredictionModel._discrete`. The condensed QP built on it is in
 
 from __future__ import annotations
 
+import logging
 import math
 from dataclasses import dataclass
 from typing import Any
@@ -32,6 +33,7 @@ from hea_opt.model.params import JointParams
 from hea_opt.validation import finite_scalar
 
 Array = NDArray[np.float64]
+log = logging.getLogger(__name__)
 
 NX = 4  # theta, omega, p1, p2
 NU = 2  # p1_cmd, p2_cmd
@@ -109,6 +111,14 @@ class PredictionModel:
         self.dt = float(dt)
         self.config = config or ModelConfig()
         self.delay_steps = int(round(self.config.dead_time / self.dt))
+        off = abs(self.config.dead_time / self.dt - self.delay_steps)
+        if off > 0.25:
+            log.warning(
+                "dead time %.1f ms is %.2f periods of %.1f ms: modelled as %d periods; "
+                "tracking suffers (choose a rate where it is close to a whole number)",
+                self.config.dead_time * 1e3, self.config.dead_time / self.dt, self.dt * 1e3,
+                self.delay_steps,
+            )
         x = ca.SX.sym("x", NX)
         u = ca.SX.sym("u", NU)
         d = ca.SX.sym("d", ND)

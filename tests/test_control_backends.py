@@ -81,3 +81,20 @@ def test_nmpc_ipopt_and_converged_sqp_find_the_same_optimum() -> None:
     diff = np.abs(ip.diagnostics.plan - sq.diagnostics.plan).max()
     assert np.ptp(ip.diagnostics.plan) > 2e4  # a real move
     assert diff < TOL["mpc_nlp_pa"]
+
+
+def test_backend_that_raises_becomes_fallback() -> None:
+    class Raising(OsqpBackend):
+        def solve(self):  # type: ignore[no-untyped-def]
+            self.calls += 1
+            raise RuntimeError("solver crashed")
+
+    t = np.arange(0.0, 1.0 + DT / 2, DT)
+    ref = Trajectory(t, np.zeros(t.size), np.full(t.size, 0.3))
+    backend = Raising()
+    ctrl = Nmpc(P, rate_hz=1 / DT, horizon=10, jit=False, backend=backend)
+    p1, p2 = (float(v) for v in inverse_pressures(P, 0.0, 0.3))
+    out = ctrl.step(JointState(t=0.0, angle=0.0, p1=p1, p2=p2), ref.window(0.0, 10, DT))
+    assert backend.calls == 1
+    assert out.fallback and out.status is Status.NUMERICAL_ERROR
+    assert P.p_min <= out.p1 <= P.p_max and P.p_min <= out.p2 <= P.p_max

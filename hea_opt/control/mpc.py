@@ -348,8 +348,12 @@ class MpcBase:
                         sol.x is None or not np.all(np.isfinite(sol.x))
                     ) else Status.NUMERICAL_ERROR
                 candidate = None
-        except SolverError as exc:
-            log.warning("MPC solve failed: %s", exc)
+        except InvalidInputError:
+            raise
+        except (SolverError, ValueError, RuntimeError, ArithmeticError) as exc:
+            # a backend that raises (an unknown status, OSQP or CasADi refusing data) is
+            # a failed solve like any other: fallback, not a stopped rig
+            log.warning("MPC solve failed: %s: %s", type(exc).__name__, exc)
             status = Status.NUMERICAL_ERROR
             candidate = None
         elapsed = self.clock() - t0

@@ -73,6 +73,32 @@ def test_one_period_matches_fine_ode_solve(model: PredictionModel) -> None:
         assert np.all(np.abs(got[2:] - ref[2:]) < TOL["mpc_step_pressure_abs"])
 
 
+def test_fractional_dead_time_switches_the_input_inside_the_period() -> None:
+    """At 50 Hz a 30 ms dead time is 1.5 periods: the regulators see the previous command
+    for the first half of each period, then the new one (ODE with that input). The
+    pressures are exact; the mechanics are not checked here: 20 ms periods are near the
+    Nyquist limit of the 10-30 Hz mode, outside the model's accuracy class (100 Hz)."""
+    dt = 0.02
+    m2 = PredictionModel(P, dt, CFG)
+    assert m2.delay_steps == 1 and m2.delay_fraction == pytest.approx(0.5)
+    for x, u, d in _cases(10, seed=5):
+        u_prev = u + np.array([-2e4, 1.5e4])
+        half = solve_ivp(_ode, (0.0, dt / 2), x, args=(u_prev, d), rtol=1e-11, atol=1e-12,
+                         method="DOP853")
+        full = solve_ivp(_ode, (dt / 2, dt), half.y[:, -1], args=(u, d), rtol=1e-11,
+                         atol=1e-12, method="DOP853")
+        ref = full.y[:, -1]
+        got = m2.step2(x, u_prev, u, d)
+        assert np.all(np.abs(got[2:] - ref[2:]) < TOL["mpc_step_pressure_abs"])
+        # and the fraction matters: ignoring it misses the pressures by kPa
+        assert np.abs(m2.step(x, u, d)[2:] - ref[2:]).max() > 100 * TOL["mpc_step_pressure_abs"]
+    # with no fraction, step2 is step whatever the previous command
+    x, u, d = _cases(1, seed=6)[0]
+    m1 = PredictionModel(P, DT, CFG)
+    assert m1.delay_fraction == 0.0
+    np.testing.assert_array_equal(m1.step2(x, u + 1e4, u, d), m1.step(x, u, d))
+
+
 def test_frozen_pressures_are_exact(model: PredictionModel) -> None:
     """With u = p (no pressure change) the mechanical solution is exact."""
     pe = np.array(inverse_pressures(P, 0.3, 0.2), dtype=float).ravel()
@@ -122,9 +148,11 @@ def test_model_jacobians_match_finite_differences(model: PredictionModel) -> Non
             assert np.all(np.abs(J - J_fd) / scale < TOL["mpc_fd_rel"])
 
 
-def test_condensed_sensitivities_match_finite_differences(model: PredictionModel) -> None:
+@pytest.mark.parametrize("dt", [DT, 0.02])  # 30 ms dead time: 3 periods, or 1.5 periods
+def test_condensed_sensitivities_match_finite_differences(dt: float) -> None:
     """S (d predicted states / d blocked inputs) vs FD of the nonlinear rollout at the
     linearisation trajectory (where the affine map is the rollout's tangent)."""
+    model = PredictionModel(P, dt, CFG)
     n = 12
     blocks = default_blocks(n)
     qp = CondensedQp(model, n, blocks, jit=False)
@@ -135,17 +163,21 @@ def test_condensed_sensitivities_match_finite_differences(model: PredictionModel
     v = np.tile(pe / U_SCALE, nb) + np.linspace(-0.05, 0.05, NU * nb)
     E = qp.E
 
+    D = model.delay_steps
+    u_last = pe + np.array([3e3, -2e3])  # the last command sent (acts first, fractionally)
+    ubuf = np.repeat(pe[:, None], D + 1, axis=1)
+    ubuf[:, -1] = u_last
+
     def rollout(vv: np.ndarray) -> np.ndarray:
         u = (E @ vv).reshape(n, NU).T * U_SCALE
         xs = [x0]
         for k in range(n):
-            xs.append(model.step(xs[-1], u[:, k], d))
+            prev = u_last if k == 0 else u[:, k - 1]
+            xs.append(model.step2(xs[-1], prev, u[:, k], d))
         return np.array(xs).T  # (NX, n + 1)
 
     X = rollout(v)
     U = (E @ v).reshape(n, NU).T * U_SCALE
-    D = model.delay_steps
-    ubuf = np.repeat(pe[:, None], max(D, 1), axis=1)
     # x_meas chosen so that the dead-time prediction lands on x0 is not needed: the
     # initial defect enters s0 only; compare S alone
     x0_pred, S, s0, G, y0 = (a.copy() for a in qp.evaluate(x0, d, ubuf, X, U))
@@ -165,7 +197,7 @@ def test_condensed_sensitivities_match_finite_differences(model: PredictionModel
     # the dead-time prediction is D steps of the model with the buffered commands
     xd = x0.copy()
     for j in range(D):
-        xd = model.step(xd, ubuf[:, j], d)
+        xd = model.step2(xd, ubuf[:, j], ubuf[:, j + 1], d)
     np.testing.assert_allclose(x0_pred, xd, rtol=1e-12, atol=1e-12)
 
 

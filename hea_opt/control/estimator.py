@@ -92,7 +92,7 @@ class OffsetEstimator:
         # zero-copy: the Function reads z, P, the measurement and the command from these
         # buffers and writes the new z and P back into them
         self._meas = np.zeros(3)
-        self._u = np.zeros(NU)
+        self._u = np.zeros(2 * NU)
         self._z_new = np.zeros(NZ)
         self._P_new = np.zeros((NZ, NZ), order="F")
         self._eval = bind_buffers(fun, [self.z, self.P, self._meas, self._u],
@@ -100,13 +100,13 @@ class OffsetEstimator:
         self.initialised = False
 
     def _ekf_function(self) -> ca.Function:
-        """One EKF period (predict with the command that acted, three scalar updates) as
-        a CasADi Function: (z, P, [theta, p1, p2], u) -> (z+, P+)."""
+        """One EKF period (predict with the commands that acted, three scalar updates) as
+        a CasADi Function: (z, P, [theta, p1, p2], [u_prev; u]) -> (z+, P+)."""
         z = ca.SX.sym("z", NZ)
         P = ca.SX.sym("P", NZ, NZ)
         meas = ca.SX.sym("y", 3)
-        u = ca.SX.sym("u", NU)
-        xf, A, _, Bd = self.model.F_jac_sparse(z[:NX], u, z[NX:])
+        u = ca.SX.sym("u", 2 * NU)
+        xf, A, _, _, Bd = self.model.F2_jac_sparse(z[:NX], u[:NU], u[NU:], z[NX:])
         Phi = ca.SX.eye(NZ)
         Phi[:NX, :NX] = A
         Phi[:NX, NX:] = Bd
@@ -144,10 +144,15 @@ class OffsetEstimator:
         )
         self.initialised = True
 
-    def update(self, angle: float, p1: float, p2: float, u_applied: Array | None) -> Array:
+    def update(
+        self, angle: float, p1: float, p2: float, u_applied: Array | None,
+        u_before: Array | None = None,
+    ) -> Array:
         """Predict over one period with the command that acted on the regulators during
-        it (``u_applied`` [Pa], None on the first call), then correct with the
-        measurement. Returns the estimate z (a view; copy to keep it)."""
+        it (``u_applied`` [Pa], None on the first call; ``u_before`` the one before it,
+        which still acts for the dead time's fraction of a period, default the same),
+        then correct with the measurement. Returns the estimate z (a view; copy to keep it).
+        """
         if not self.initialised or u_applied is None:
             if not self.initialised:
                 self.initialise(angle, p1, p2)
@@ -155,7 +160,8 @@ class OffsetEstimator:
         self._meas[0] = angle
         self._meas[1] = p1
         self._meas[2] = p2
-        self._u[:] = u_applied
+        self._u[:NU] = u_applied if u_before is None else u_before
+        self._u[NU:] = u_applied
         self._eval()
         self.z[:] = self._z_new
         self.P[:] = self._P_new

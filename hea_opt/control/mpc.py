@@ -153,6 +153,7 @@ class MpcBase:
         self._uff_buf = np.empty((NU, n + 1))
         self._xlin_buf = np.empty((NX, n + 1))
         self._yref_buf = np.empty((2, n))
+        self._ubuf = np.empty((NU, self.D + 1))
         self.diagnostics = MpcDiagnostics()
         self.reset()
         self._warm_up()
@@ -161,7 +162,8 @@ class MpcBase:
     def reset(self) -> None:
         """Forget the estimator state, the plan, the warm start and the failure counts."""
         self.estimator.reset()
-        self._sent: deque[Array] = deque(maxlen=self.D + 1)
+        # the last D + 2 commands sent, oldest first
+        self._sent: deque[Array] = deque(maxlen=self.D + 2)
         self._plan: Array | None = None
         self._plan_age = 0
         self._warm: tuple[Array, Array | None] | None = None
@@ -282,7 +284,7 @@ class MpcBase:
         X = np.vstack([th, th, p_eq])
         U = p_eq[:, : self.n]
         yref = np.vstack([th[1:], np.full(self.n, k_mid)])
-        ubuf = np.repeat(p_eq[:, :1], max(self.D, 1), axis=1)
+        ubuf = np.repeat(p_eq[:, :1], self.D + 1, axis=1)
         data = self.qp.build(X[:, 0], np.zeros(3), ubuf, X, U, yref, U, p_eq[:, 0], w)
         P, A = self.qp.matrices(data)
         self.backend.setup(P, data.q, A, data.l, data.u)
@@ -313,19 +315,23 @@ class MpcBase:
         diag.steps += 1
         ref = self._window(reference)
         p_eq, u_ff = self._feedforward(ref)
-        if not self._sent:
+        sent = self._sent
+        if not sent:
             first = np.array([state.p1, state.p2], dtype=float)
             first = np.clip(first, self.weights.p_min, self.weights.p_max)
-            for _ in range(self.D + 1):
-                self._sent.append(first)
-            u_applied = None
+            for _ in range(self.D + 2):
+                sent.append(first)
+            u_applied = u_before = None
         else:
-            u_applied = self._sent[0]
+            # the period just over: sent[1] acted, after sent[0] for the dead time's fraction
+            u_before, u_applied = sent[0], sent[1]
         z = self.estimator.update(float(state.angle), float(state.p1), float(state.p2),
-                                  u_applied)
+                                  u_applied, u_before)
         xm, d = z[:NX].copy(), z[NX:].copy()
-        ubuf = np.array(list(self._sent)[1:]).T if self.D > 0 else np.zeros((NU, 1))
-        uprev = self._sent[-1]
+        ubuf = self._ubuf
+        for j in range(self.D + 1):
+            ubuf[:, j] = sent[j + 1]
+        uprev = sent[-1]
         w = self.weights
         cmd: Array | None = None
         status = Status.OPTIMAL

@@ -182,7 +182,9 @@ class Nmpc(MpcBase):
         for k in range(n):
             j = int(block_of[k])
             u = V[NU * j : NU * j + NU]
-            g.append(model.F(X[:, k], u * U_SCALE, d) - X[:, k + 1])
+            jp = int(block_of[k - 1]) if k > 0 else 0
+            ua = uprev if k == 0 else V[NU * jp : NU * jp + NU] * U_SCALE
+            g.append(model.F2(X[:, k], ua, u * U_SCALE, d) - X[:, k + 1])
             lbg += [0.0] * NX
             ubg += [0.0] * NX
             th = X[0, k + 1]

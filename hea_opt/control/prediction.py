@@ -110,15 +110,15 @@ class PredictionModel:
         self.params = params
         self.dt = float(dt)
         self.config = config or ModelConfig()
-        self.delay_steps = int(round(self.config.dead_time / self.dt))
-        off = abs(self.config.dead_time / self.dt - self.delay_steps)
-        if off > 0.25:
-            log.warning(
-                "dead time %.1f ms is %.2f periods of %.1f ms: modelled as %d periods; "
-                "tracking suffers (choose a rate where it is close to a whole number)",
-                self.config.dead_time * 1e3, self.config.dead_time / self.dt, self.dt * 1e3,
-                self.delay_steps,
-            )
+        periods = self.config.dead_time / self.dt
+        D = int(math.floor(periods + 1e-9))
+        frac = periods - D
+        if frac < 1e-6:
+            frac = 0.0
+        #: whole periods of dead time, and the fraction of one more: a command sent at t
+        #: reaches the regulators at t + (delay_steps + delay_fraction) dt
+        self.delay_steps = D
+        self.delay_fraction = frac
         x = ca.SX.sym("x", NX)
         u = ca.SX.sym("u", NU)
         d = ca.SX.sym("d", ND)
@@ -144,6 +144,15 @@ class PredictionModel:
             ["x", "u", "d"],
             ["xf", "A", "B", "Bd"],
         )
+        # the input switches from the previous command to this one at delay_fraction dt
+        ua = ca.SX.sym("u_prev", NU)
+        x2 = self._discrete(x, u, d, ua)
+        jac2 = [ca.jacobian(x2, x), ca.jacobian(x2, ua), ca.jacobian(x2, u), ca.jacobian(x2, d)]
+        self.F2 = ca.Function("F2", [x, ua, u, d], [x2], ["x", "u_prev", "u", "d"], ["xf"])
+        self.F2_jac_sparse = ca.Function(
+            "F2_jac_sparse", [x, ua, u, d], [x2, *jac2], ["x", "u_prev", "u", "d"],
+            ["xf", "A", "Ba", "Bb", "Bd"],
+        )
         ks = k_star_sym(params, x[2], x[3])
         self.k_star = ca.Function("k_star", [x], [ks])
         self.k_star_grad = ca.Function("k_star_grad", [x], [ca.gradient(ks, x)])
@@ -158,8 +167,11 @@ class PredictionModel:
         t2 = cfg.lag + cfg.lag_per_pa * ca.fmax(p2, 0)
         return ca.vertcat(om, acc, (u[0] + d[1] - p1) / t1, (u[1] + d[2] - p2) / t2)
 
-    def _discrete(self, x: ca.SX, u: ca.SX, d: ca.SX) -> ca.SX:
+    def _discrete(self, x: ca.SX, u: ca.SX, d: ca.SX, u_prev: ca.SX | None = None) -> ca.SX:
         """One control period, discretised exactly for piecewise-frozen coefficients.
+
+        With ``u_prev`` and a fractional dead time the regulators see ``u_prev`` for the
+        first ``delay_fraction`` of the period, then ``u`` (exact for the lag).
 
         Pressures: the first-order lag, exact for a constant time constant; a
         pressure-dependent one is evaluated at the period's predicted mean pressure.
@@ -170,8 +182,15 @@ class PredictionModel:
         """
         p, cfg, dt = self.params, self.config, self.dt
         th, om, p1, p2 = x[0], x[1], x[2], x[3]
-        p1n = self._lag_step(p1, u[0] + d[1])
-        p2n = self._lag_step(p2, u[1] + d[2])
+        f = self.delay_fraction
+        if u_prev is None or f == 0.0:
+            p1n = self._lag_step(p1, u[0] + d[1], dt)
+            p2n = self._lag_step(p2, u[1] + d[2], dt)
+        else:
+            p1n = self._lag_step(self._lag_step(p1, u_prev[0] + d[1], f * dt), u[0] + d[1],
+                                 (1 - f) * dt)
+            p2n = self._lag_step(self._lag_step(p2, u_prev[1] + d[2], f * dt), u[1] + d[2],
+                                 (1 - f) * dt)
         K = k_star_sym(p, 0.5 * (p1 + p1n), 0.5 * (p2 + p2n))
         # the equilibrium angle under the offset torque; K is kept away from 0 only here
         k_safe = ca.if_else(ca.fabs(K) > 1e-6, K, 1e-6)
@@ -196,8 +215,8 @@ class PredictionModel:
         om_n = beta + e * (-w2 * sn * e_th + (c - sig * sn) * e_om)
         return ca.vertcat(th_n, om_n, p1n, p2n)
 
-    def _lag_step(self, p: ca.SX, target: ca.SX) -> ca.SX:
-        cfg, dt = self.config, self.dt
+    def _lag_step(self, p: ca.SX, target: ca.SX, dt: float) -> ca.SX:
+        cfg = self.config
         if cfg.lag_per_pa == 0:
             return p + (1 - math.exp(-dt / cfg.lag)) * (target - p)
         t0 = cfg.lag + cfg.lag_per_pa * ca.fmax(p, 0)
@@ -209,6 +228,11 @@ class PredictionModel:
     def step(self, x: Array, u: Array, d: Array) -> Array:
         """One control period of the nonlinear model."""
         return np.asarray(self.F(x, u, d)).ravel()
+
+    def step2(self, x: Array, u_prev: Array, u: Array, d: Array) -> Array:
+        """One control period with the input switching from ``u_prev`` to ``u`` at
+        ``delay_fraction`` of it (the same as :meth:`step` when the fraction is 0)."""
+        return np.asarray(self.F2(x, u_prev, u, d)).ravel()
 
     def stiffness(self, x: Array) -> float:
         """K*(p) [N m/rad] of the state's pressures."""

@@ -146,12 +146,13 @@ def _sensitivity_exprs(
     D = model.delay_steps
     xm = ca.SX.sym("x_meas", NX)
     d = ca.SX.sym("d", ND)
-    ubuf = ca.SX.sym("ubuf", NU, max(D, 1))
+    # the last D + 1 commands sent, oldest first: ubuf[:, D] is the last one
+    ubuf = ca.SX.sym("ubuf", NU, D + 1)
     Xlin = ca.SX.sym("Xlin", NX, n + 1)
     Ulin = ca.SX.sym("Ulin", NU, n)
     x0 = xm
     for j in range(D):
-        x0 = model.F(x0, ubuf[:, j], d)
+        x0 = model.F2(x0, ubuf[:, j], ubuf[:, j + 1], d)
     block_of = np.repeat(np.arange(nb), blocks)
     S = ca.SX(NX, nv)
     s0 = x0 - Xlin[:, 0]
@@ -159,12 +160,19 @@ def _sensitivity_exprs(
     s_rows = []
     G_th, G_k, y_th, y_k = [], [], [], []
     for k in range(n):
-        xf, A, B, _ = model.F_jac_sparse(Xlin[:, k], Ulin[:, k], d)
+        # the regulators see the previous command for the dead time's fraction of a period
+        ua = ubuf[:, D] if k == 0 else Ulin[:, k - 1]
+        xf, A, Ba, Bb, _ = model.F2_jac_sparse(Xlin[:, k], ua, Ulin[:, k], d)
         j = int(block_of[k])
         Bv = ca.SX(NX, nv)
-        Bv[:, NU * j : NU * j + NU] = B * U_SCALE
+        Bv[:, NU * j : NU * j + NU] = Bb * U_SCALE
+        s_new = ca.mtimes(A, s0) - ca.mtimes(Bb, Ulin[:, k]) + (xf - Xlin[:, k + 1])
+        if k > 0 and model.delay_fraction > 0:
+            jp = int(block_of[k - 1])
+            Bv[:, NU * jp : NU * jp + NU] += Ba * U_SCALE
+            s_new -= ca.mtimes(Ba, Ulin[:, k - 1])
         S = ca.mtimes(A, S) + Bv
-        s0 = ca.mtimes(A, s0) - ca.mtimes(B, Ulin[:, k]) + (xf - Xlin[:, k + 1])
+        s0 = s_new
         S_rows.append(S)
         s_rows.append(s0)
         xl = Xlin[:, k + 1]
@@ -182,7 +190,8 @@ def _sensitivity_exprs(
 def sensitivity_function(model: PredictionModel, n: int, blocks: tuple[int, ...]) -> ca.Function:
     """(x_meas, d, ubuf, Xlin, Ulin) -> (x0, S, s0, G, y0).
 
-    x0: the state after the dead time; S (NX*N x NU*nb), s0 (NX*N): the linearised
+    ubuf (NU x D+1): the last D + 1 commands sent, oldest first (D whole periods of dead
+    time). x0: the state after the D periods; S (NX*N x NU*nb), s0 (NX*N): the linearised
     prediction ``X[:, 1:] - Xlin[:, 1:] = S v + s0`` (stacked by step); G (2N x NU*nb),
     y0 (2N): the outputs (angles of steps 1..N, then stiffnesses K*(p)) as ``G v + y0``.
     """
@@ -308,7 +317,7 @@ class CondensedQp:
         # the whole step's QP as one (compiled) Function, evaluated zero-copy
         self.qp_sym = self._assembly()
         self.qp_fun = compile_function(self.qp_sym, jit)
-        D = max(model.delay_steps, 1)
+        D = model.delay_steps + 1
         self._in = [
             np.zeros(NX), np.zeros(ND), np.zeros((NU, D), order="F"),
             np.zeros((NX, n + 1), order="F"), np.zeros((NU, n), order="F"),
@@ -330,8 +339,7 @@ class CondensedQp:
         ins = self._in
         ins[0][:] = x_meas
         ins[1][:] = d
-        if self.model.delay_steps > 0:
-            ins[2][:] = ubuf
+        ins[2][:] = ubuf
         ins[3][:] = Xlin
         ins[4][:] = Ulin
         self._eval()
@@ -433,8 +441,7 @@ class CondensedQp:
         ins = self._in
         ins[0][:] = x_meas
         ins[1][:] = d
-        if self.model.delay_steps > 0:
-            ins[2][:] = ubuf
+        ins[2][:] = ubuf
         ins[3][:] = Xlin
         ins[4][:] = Ulin
         ins[5][:] = yref

@@ -118,6 +118,7 @@ def compile_function(fun: ca.Function, enabled: bool = True) -> ca.Function:
         digest = hashlib.sha256(src.encode()).hexdigest()[:20]
         so = _cache_dir() / f"{fun.name()}_{digest}.so"
         if not so.exists():
+            log.info("compiling %s to native code (once; cached in %s)", fun.name(), _cache_dir())
             cdir = _cache_dir()
             c_path = cdir / f"{fun.name()}_{digest}_{os.getpid()}.c"
             c_path.write_text(src)

@@ -93,12 +93,11 @@ class DompcController:
         mpc.bounds["lower", "_u", "u"] = w.p_min / U_SCALE
         mpc.bounds["upper", "_u", "u"] = w.p_max / U_SCALE
         pen = w.soft_penalty / HORIZON
-        mpc.set_nl_cons("th_hi", x[0], ub=w.angle_max, soft_constraint=True,
-                        penalty_term_cons=pen)
-        mpc.set_nl_cons("th_lo", -x[0], ub=-w.angle_min, soft_constraint=True,
-                        penalty_term_cons=pen)
-        mpc.set_nl_cons("k_floor", -K, ub=-w.k_floor, soft_constraint=True,
-                        penalty_term_cons=pen)
+        mpc.set_nl_cons("th_hi", x[0], ub=w.angle_max, soft_constraint=True, penalty_term_cons=pen)
+        mpc.set_nl_cons(
+            "th_lo", -x[0], ub=-w.angle_min, soft_constraint=True, penalty_term_cons=pen
+        )
+        mpc.set_nl_cons("k_floor", -K, ub=-w.k_floor, soft_constraint=True, penalty_term_cons=pen)
         self._tvp = mpc.get_tvp_template()
         mpc.set_tvp_fun(lambda t_now: self._tvp)
         mpc.setup()
@@ -125,8 +124,11 @@ class DompcController:
         x = z[:NX].copy()
         for j in range(1, self.D + 1):
             x = self.model_p.step(x, self._sent[j], z[NX:])
-        u_ff = (np.vstack([ref.p1, ref.p2]) if ref.p1 is not None and ref.p2 is not None
-                else np.vstack(inverse_pressures(p, ref.angle, ref.stiffness)))
+        u_ff = (
+            np.vstack([ref.p1, ref.p2])
+            if ref.p1 is not None and ref.p2 is not None
+            else np.vstack(inverse_pressures(p, ref.angle, ref.stiffness))
+        )
         n = ref.t.size - 1
         for k in range(HORIZON + 1):
             i = min(self.D + k, n)
@@ -146,10 +148,13 @@ class DompcController:
         u = np.clip(u, self.w.p_min, self.w.p_max)
         self._sent.append(u)
         return ControlOutput(
-            p1=float(u[0]), p2=float(u[1]),
+            p1=float(u[0]),
+            p2=float(u[1]),
             status=Status.OPTIMAL if ok else Status.NUMERICAL_ERROR,
-            solve_time=time.perf_counter() - t0, angle_est=float(z[0]),
-            stiffness_est=k_star_float(p, float(z[2]), float(z[3])), fallback=not ok,
+            solve_time=time.perf_counter() - t0,
+            angle_est=float(z[0]),
+            stiffness_est=k_star_float(p, float(z[2]), float(z[3])),
+            fallback=not ok,
         )
 
 
@@ -157,8 +162,10 @@ def _dompc(params: JointParams, ref: Trajectory) -> dict[str, Any] | None:
     try:
         import do_mpc  # noqa: F401
     except ImportError as exc:
-        print(f"[bench_mpc] do-mpc not installed ({exc}); pip install 'hea-opt[bench]'",
-              file=sys.stderr)
+        print(
+            f"[bench_mpc] do-mpc not installed ({exc}); pip install 'hea-opt[bench]'",
+            file=sys.stderr,
+        )
         return None
     ctrl = DompcController(params)
     m, _ = run_one("dompc", params, ref, controller=ctrl)  # type: ignore[arg-type]
@@ -172,8 +179,11 @@ def run(quick: bool = False) -> dict[str, float | None]:
     params = get_preset("paper")
     t0 = time.perf_counter()
     ref = reference(params, quick=quick)
-    print(f"[bench_mpc] planned the reference in {time.perf_counter() - t0:.1f} s "
-          f"({ref.t.size} samples)", file=sys.stderr)
+    print(
+        f"[bench_mpc] planned the reference in {time.perf_counter() - t0:.1f} s "
+        f"({ref.t.size} samples)",
+        file=sys.stderr,
+    )
     res: dict[str, dict[str, Any]] = {}
     times: dict[str, list[np.ndarray]] = {"ltv": [], "nmpc": []}
     # the machine may be shared: the MPCs run interleaved, REPEATS times each, and their
@@ -189,8 +199,11 @@ def run(quick: bool = False) -> dict[str, float | None]:
             times[name].append(run_res.solve_time * 1e3)
             if rep == 0:
                 res[name] = m
-            print(f"[bench_mpc] {name} run {rep + 1}/{repeats}: {time.perf_counter() - t0:.1f} s, "
-                  f"median step {m['step_ms_median']:.3f} ms", file=sys.stderr)
+            print(
+                f"[bench_mpc] {name} run {rep + 1}/{repeats}: {time.perf_counter() - t0:.1f} s, "
+                f"median step {m['step_ms_median']:.3f} ms",
+                file=sys.stderr,
+            )
     for name in ("ltv", "nmpc"):
         pooled = np.concatenate(times[name])
         res[name]["step_ms_median"] = float(np.median(pooled))
@@ -199,9 +212,13 @@ def run(quick: bool = False) -> dict[str, float | None]:
     if not quick:
         # do-mpc costs about 10 ms a step: time it over the first 4 s of the same run
         keep = ref.t <= ref.t[0] + 4.0
-        dompc_ref = Trajectory(ref.t[keep], ref.angle[keep], ref.stiffness[keep],
-                               None if ref.p1 is None else ref.p1[keep],
-                               None if ref.p2 is None else ref.p2[keep])
+        dompc_ref = Trajectory(
+            ref.t[keep],
+            ref.angle[keep],
+            ref.stiffness[keep],
+            None if ref.p1 is None else ref.p1[keep],
+            None if ref.p2 is None else ref.p2[keep],
+        )
     t0 = time.perf_counter()
     dm = _dompc(params, dompc_ref)
     print(f"[bench_mpc] do-mpc: {time.perf_counter() - t0:.1f} s", file=sys.stderr)

@@ -22,7 +22,10 @@ def _start_emulator() -> tuple[subprocess.Popen[str], int]:
     env = dict(os.environ, PYTHONUNBUFFERED="1")
     proc = subprocess.Popen(
         [sys.executable, "-m", "hea_opt.cli.main", "rig-emulator", "--port", "0"],
-        stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True, env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.DEVNULL,
+        text=True,
+        env=env,
     )
     line = proc.stdout.readline() if proc.stdout is not None else ""
     if "port" not in line:
@@ -57,8 +60,9 @@ def _timeouts(proc: subprocess.Popen[str], port: int, trials: int) -> tuple[floa
     from hea_opt.types import PressureCommand
 
     p = PRESETS["paper"]
-    d = UdpDriver("127.0.0.1", port, p, safety=SafetyConfig.from_params(p, safe_state="hold",
-                                                                        timeout=0.05))
+    d = UdpDriver(
+        "127.0.0.1", port, p, safety=SafetyConfig.from_params(p, safe_state="hold", timeout=0.05)
+    )
     worst, caught = 0.0, 0
     with d:
         for _ in range(trials):

@@ -26,8 +26,10 @@ def main(out: Path) -> None:
     for name in ("feedforward", "ltv", "nmpc"):
         figures[name], runs[name] = run_one(name, params, ref)
         m = figures[name]
-        print(f"{name:<11} angle RMS {m['angle_rms_deg']:.3f} deg, stiffness RMS "
-              f"{m['stiffness_rms']:.4f} N m/rad, step median {m['step_ms_median']:.3f} ms")
+        print(
+            f"{name:<11} angle RMS {m['angle_rms_deg']:.3f} deg, stiffness RMS "
+            f"{m['stiffness_rms']:.4f} N m/rad, step median {m['step_ms_median']:.3f} ms"
+        )
     (out / "mpc_tracking.json").write_text(json.dumps(figures, indent=2))
     fig = plot_mpc_comparison(runs, params.p_min, params.p_max)
     fig.savefig(out / "mpc_tracking.png", dpi=110)

@@ -33,14 +33,17 @@ def main(out: Path) -> None:
         driver = UdpDriver("127.0.0.1", emu.port, params, safety=safety)
         with driver:
             controller = make_controller("feedforward", params, rate_hz=100.0, horizon=10)
-            result = run_closed_loop(driver, controller, reference, rate_hz=100.0,
-                                     log_path=out / "rig_run.csv")
+            result = run_closed_loop(
+                driver, controller, reference, rate_hz=100.0, log_path=out / "rig_run.csv"
+            )
         counters = emu.counters()
     plot_run(result).savefig(out / "rig_run.png", dpi=110)
     s = result.summary()
-    print(f"{emu.url}: {s['cycles']} cycles, angle rms {s['angle_rms_deg']:.2f} deg, "
-          f"overruns {s['overruns']}, jitter p99 {s['jitter_ms_p99']:.3f} ms; "
-          f"emulator accepted {counters['accepted']}, dropped {counters['dropped']}")
+    print(
+        f"{emu.url}: {s['cycles']} cycles, angle rms {s['angle_rms_deg']:.2f} deg, "
+        f"overruns {s['overruns']}, jitter p99 {s['jitter_ms_p99']:.3f} ms; "
+        f"emulator accepted {counters['accepted']}, dropped {counters['dropped']}"
+    )
 
 
 if __name__ == "__main__":

@@ -43,8 +43,13 @@ def test_qrqp_and_osqp_solve_the_same_qp() -> None:
 
 def test_osqp_status_names() -> None:
     assert status_from_backend("solved", OSQP_STATUS) is Status.OPTIMAL
-    for name in ("solved inaccurate", "primal infeasible", "maximum iterations reached",
-                 "run time limit reached", "dual infeasible"):
+    for name in (
+        "solved inaccurate",
+        "primal infeasible",
+        "maximum iterations reached",
+        "run time limit reached",
+        "dual infeasible",
+    ):
         assert not status_from_backend(name, OSQP_STATUS).ok
     with pytest.raises(SolverError):
         status_from_backend("something new", OSQP_STATUS)
@@ -54,8 +59,9 @@ def test_unknown_backend_status_becomes_fallback() -> None:
     """A status nobody mapped raises SolverError inside the solve; the step falls back."""
     t = np.arange(0.0, 1.0 + DT / 2, DT)
     ref = Trajectory(t, np.zeros(t.size), np.full(t.size, 0.3))
-    ctrl = Nmpc(P, rate_hz=1 / DT, horizon=10, jit=False,
-                backend=FailingBackend(status="solved but weird"))
+    ctrl = Nmpc(
+        P, rate_hz=1 / DT, horizon=10, jit=False, backend=FailingBackend(status="solved but weird")
+    )
     p1, p2 = (float(v) for v in inverse_pressures(P, 0.0, 0.3))
     out = ctrl.step(JointState(t=0.0, angle=0.0, p1=p1, p2=p2), ref.window(0.0, 10, DT))
     assert out.fallback and out.status is Status.NUMERICAL_ERROR
@@ -71,9 +77,17 @@ def test_nmpc_ipopt_and_converged_sqp_find_the_same_optimum() -> None:
     p1, p2 = (float(v) for v in inverse_pressures(P, 0.0, 0.3))
     s = JointState(t=0.0, angle=0.02, p1=p1, p2=p2)
     ip = Nmpc(P, rate_hz=1 / DT, horizon=N, jit=False, mode="ipopt", deadline=60.0)
-    sq = Nmpc(P, rate_hz=1 / DT, horizon=N, jit=False, mode="sqp", sqp_max_iter=50,
-              sqp_tol=1e-9, deadline=60.0,
-              backend=OsqpBackend(eps_abs=1e-9, eps_rel=1e-9, max_iter=200000))
+    sq = Nmpc(
+        P,
+        rate_hz=1 / DT,
+        horizon=N,
+        jit=False,
+        mode="sqp",
+        sqp_max_iter=50,
+        sqp_tol=1e-9,
+        deadline=60.0,
+        backend=OsqpBackend(eps_abs=1e-9, eps_rel=1e-9, max_iter=200000),
+    )
     a = ip.step(s, ref.window(0.0, N, DT))
     b = sq.step(s, ref.window(0.0, N, DT))
     assert a.status is Status.OPTIMAL and b.status is Status.OPTIMAL

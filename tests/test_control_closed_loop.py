@@ -136,8 +136,13 @@ def test_every_logged_step_is_within_limits(tmp_path: Path) -> None:
             return out
 
     log_path = tmp_path / "run.csv"
-    res = run_closed_loop(SimDriver(P, plant_config=PlantConfig(), seed=0), Recorder(), ref,
-                          rate_hz=RATE, log_path=log_path)
+    res = run_closed_loop(
+        SimDriver(P, plant_config=PlantConfig(), seed=0),
+        Recorder(),
+        ref,
+        rate_hz=RATE,
+        log_path=log_path,
+    )
     assert res.outcome == "complete"
     tol = TOL["mpc_limit_pa"]
     prev = None
@@ -167,8 +172,7 @@ def _small_signal_plans(a: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
     k = 0.3
     t = np.arange(0.0, 1.0 + DT / 2, DT)
-    ref = Trajectory(t, np.where(t > 0.1, math.radians(a), 0.0),
-                     np.where(t > 0.2, k + 0.01 * a, k))
+    ref = Trajectory(t, np.where(t > 0.1, math.radians(a), 0.0), np.where(t > 0.2, k + 0.01 * a, k))
     p1, p2 = (float(v) for v in inverse_pressures(P, 0.0, k))
     s = JointState(t=0.0, angle=math.radians(0.2 * a), p1=p1 + 500.0 * a, p2=p2 - 500.0 * a)
 
@@ -176,8 +180,17 @@ def _small_signal_plans(a: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         return OsqpBackend(eps_abs=1e-8, eps_rel=1e-8, max_iter=100000)
 
     ltv = LtvMpc(P, rate_hz=RATE, horizon=N, jit=False, backend=tight(), deadline=60.0)
-    nmpc = Nmpc(P, rate_hz=RATE, horizon=N, jit=False, backend=tight(), deadline=60.0,
-                mode="sqp", sqp_max_iter=30, sqp_tol=1e-9)
+    nmpc = Nmpc(
+        P,
+        rate_hz=RATE,
+        horizon=N,
+        jit=False,
+        backend=tight(),
+        deadline=60.0,
+        mode="sqp",
+        sqp_max_iter=30,
+        sqp_tol=1e-9,
+    )
     out_a = ltv.step(s, ref.window(0.0, N, DT))
     out_b = nmpc.step(s, ref.window(0.0, N, DT))
     assert not out_a.fallback and not out_b.fallback

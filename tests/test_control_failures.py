@@ -244,8 +244,15 @@ def test_unknown_or_bad_options_refused() -> None:
 @settings(max_examples=15, deadline=None)
 @given(
     fails=st.sets(st.integers(min_value=1, max_value=25), max_size=12),
-    kind=st.sampled_from([("solved", "nan"), ("solved", "inf"), ("primal infeasible", "huge"),
-                          ("maximum iterations reached", "huge"), ("solved", "huge")]),
+    kind=st.sampled_from(
+        [
+            ("solved", "nan"),
+            ("solved", "inf"),
+            ("primal infeasible", "huge"),
+            ("maximum iterations reached", "huge"),
+            ("solved", "huge"),
+        ]
+    ),
 )
 def test_any_failure_pattern_gives_finite_bounded_commands(
     fails: set[int], kind: tuple[str, str]

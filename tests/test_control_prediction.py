@@ -64,8 +64,7 @@ def _cases(n: int, seed: int = 1) -> list[tuple[np.ndarray, np.ndarray, np.ndarr
 
 def test_one_period_matches_fine_ode_solve(model: PredictionModel) -> None:
     for x, u, d in _cases(25):
-        sol = solve_ivp(_ode, (0.0, DT), x, args=(u, d), rtol=1e-11, atol=1e-12,
-                        method="DOP853")
+        sol = solve_ivp(_ode, (0.0, DT), x, args=(u, d), rtol=1e-11, atol=1e-12, method="DOP853")
         ref = sol.y[:, -1]
         got = model.step(x, u, d)
         assert abs(got[0] - ref[0]) < TOL["mpc_step_angle_abs"]
@@ -83,10 +82,12 @@ def test_fractional_dead_time_switches_the_input_inside_the_period() -> None:
     assert m2.delay_steps == 1 and m2.delay_fraction == pytest.approx(0.5)
     for x, u, d in _cases(10, seed=5):
         u_prev = u + np.array([-2e4, 1.5e4])
-        half = solve_ivp(_ode, (0.0, dt / 2), x, args=(u_prev, d), rtol=1e-11, atol=1e-12,
-                         method="DOP853")
-        full = solve_ivp(_ode, (dt / 2, dt), half.y[:, -1], args=(u, d), rtol=1e-11,
-                         atol=1e-12, method="DOP853")
+        half = solve_ivp(
+            _ode, (0.0, dt / 2), x, args=(u_prev, d), rtol=1e-11, atol=1e-12, method="DOP853"
+        )
+        full = solve_ivp(
+            _ode, (dt / 2, dt), half.y[:, -1], args=(u, d), rtol=1e-11, atol=1e-12, method="DOP853"
+        )
         ref = full.y[:, -1]
         got = m2.step2(x, u_prev, u, d)
         assert np.all(np.abs(got[2:] - ref[2:]) < TOL["mpc_step_pressure_abs"])

@@ -36,8 +36,13 @@ def ref(tmp_path: Path) -> Path:
 
 
 def _start_emulator(*extra: str) -> tuple[subprocess.Popen[str], int]:
-    proc = subprocess.Popen([*CLI, "rig-emulator", "--port", "0", *extra], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, env=ENV)
+    proc = subprocess.Popen(
+        [*CLI, "rig-emulator", "--port", "0", *extra],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=ENV,
+    )
     assert proc.stdout is not None
     line = proc.stdout.readline()
     if "port" not in line:
@@ -70,12 +75,36 @@ def test_run_sim_json_and_log(
     ref: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     log, png = tmp_path / "run.csv", tmp_path / "run.png"
-    rc = main(["run", "--reference", str(ref), "--controller", "feedforward", "--driver", "sim",
-               "--rate", "50", "--log", str(log), "--plot", str(png), "--json"])
+    rc = main(
+        [
+            "run",
+            "--reference",
+            str(ref),
+            "--controller",
+            "feedforward",
+            "--driver",
+            "sim",
+            "--rate",
+            "50",
+            "--log",
+            str(log),
+            "--plot",
+            str(png),
+            "--json",
+        ]
+    )
     assert rc == 0
     s = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
-    for key in ("angle_rms_deg", "angle_max_deg", "stiffness_rms", "solve_ms_median",
-                "solve_ms_p99", "overruns", "fallbacks", "faults"):
+    for key in (
+        "angle_rms_deg",
+        "angle_max_deg",
+        "stiffness_rms",
+        "solve_ms_median",
+        "solve_ms_p99",
+        "overruns",
+        "fallbacks",
+        "faults",
+    ):
         assert key in s
     assert s["faults"] == 0 and s["cycles"] == 100  # 2 s at 50 Hz
     rows = read_run_log(log)
@@ -95,8 +124,9 @@ def test_run_sim_json_and_log(
         (["--controller", "feedforward", "--params", "nope"], "params"),
     ],
 )
-def test_run_bad_input_exit_2(ref: Path, args: list[str], field: str,
-                              capsys: pytest.CaptureFixture[str]) -> None:
+def test_run_bad_input_exit_2(
+    ref: Path, args: list[str], field: str, capsys: pytest.CaptureFixture[str]
+) -> None:
     rc = main(["run", "--reference", str(ref), *args])
     err = capsys.readouterr().err.strip().splitlines()
     assert rc == 2 and len(err) == 1 and field in err[0]
@@ -129,10 +159,26 @@ def test_emulator_prints_port_and_stops_on_sigterm(emulator) -> None:  # type: i
 def test_run_over_udp_then_rig_vanishes_exit_4(emulator, ref: Path, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
     proc, port = emulator
     log = tmp_path / "run.csv"
-    run = subprocess.Popen([*CLI, "run", "--reference", str(ref), "--driver",
-                            f"udp://127.0.0.1:{port}", "--duration", "60", "--safe-state", "hold",
-                            "--log", str(log)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                           text=True, env=ENV)
+    run = subprocess.Popen(
+        [
+            *CLI,
+            "run",
+            "--reference",
+            str(ref),
+            "--driver",
+            f"udp://127.0.0.1:{port}",
+            "--duration",
+            "60",
+            "--safe-state",
+            "hold",
+            "--log",
+            str(log),
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=ENV,
+    )
     try:
         _wait_rows(log, 20, run)
         proc.kill()  # the rig stops answering
@@ -153,9 +199,24 @@ def test_run_over_udp_then_rig_vanishes_exit_4(emulator, ref: Path, tmp_path: Pa
 def test_log_survives_sigkill_of_the_run(emulator, ref: Path, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
     _, port = emulator
     log = tmp_path / "run.csv"
-    run = subprocess.Popen([*CLI, "run", "--reference", str(ref), "--driver",
-                            f"udp://127.0.0.1:{port}", "--duration", "60", "--log", str(log)],
-                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ENV)
+    run = subprocess.Popen(
+        [
+            *CLI,
+            "run",
+            "--reference",
+            str(ref),
+            "--driver",
+            f"udp://127.0.0.1:{port}",
+            "--duration",
+            "60",
+            "--log",
+            str(log),
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=ENV,
+    )
     try:
         _wait_rows(log, 30, run)
         run.kill()
@@ -184,14 +245,35 @@ def test_selftest_against_emulator(emulator, capsys: pytest.CaptureFixture[str])
 
 @pytest.mark.network
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
-def test_ctrl_c_and_sigterm_safe_stop_and_close_log(emulator, ref: Path, tmp_path: Path,  # type: ignore[no-untyped-def]
-                                                    sig: signal.Signals) -> None:
+def test_ctrl_c_and_sigterm_safe_stop_and_close_log(
+    emulator,
+    ref: Path,
+    tmp_path: Path,  # type: ignore[no-untyped-def]
+    sig: signal.Signals,
+) -> None:
     _, port = emulator
     log = tmp_path / "run.csv"
-    run = subprocess.Popen([*CLI, "run", "--reference", str(ref), "--driver",
-                            f"udp://127.0.0.1:{port}", "--duration", "60", "--safe-state", "vent",
-                            "--log", str(log), "--json"],
-                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ENV)
+    run = subprocess.Popen(
+        [
+            *CLI,
+            "run",
+            "--reference",
+            str(ref),
+            "--driver",
+            f"udp://127.0.0.1:{port}",
+            "--duration",
+            "60",
+            "--safe-state",
+            "vent",
+            "--log",
+            str(log),
+            "--json",
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=ENV,
+    )
     try:
         _wait_rows(log, 20, run)
         run.send_signal(sig)
@@ -218,8 +300,9 @@ def test_ctrl_c_and_sigterm_safe_stop_and_close_log(emulator, ref: Path, tmp_pat
     assert max(st.p1, st.p2) < 10e3
 
 
-def test_run_sim_with_plant_params_file(ref: Path, tmp_path: Path,
-                                        capsys: pytest.CaptureFixture[str]) -> None:
+def test_run_sim_with_plant_params_file(
+    ref: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     from hea_opt.model.params import PRESETS
     from hea_opt.sim import PlantConfig, plant_toml
 
@@ -227,8 +310,22 @@ def test_run_sim_with_plant_params_file(ref: Path, tmp_path: Path,
     # model mismatch: the plant's actuators are 10 % stiffer than the controller's model
     p = PRESETS["paper"]
     path.write_text(plant_toml(p.with_(k1=1.1 * p.k1, k2=1.1 * p.k2), PlantConfig()))
-    rc = main(["run", "--reference", str(ref), "--driver", "sim", "--plant-params", str(path),
-               "--hysteresis", "on", "--rate", "50", "--json"])
+    rc = main(
+        [
+            "run",
+            "--reference",
+            str(ref),
+            "--driver",
+            "sim",
+            "--plant-params",
+            str(path),
+            "--hysteresis",
+            "on",
+            "--rate",
+            "50",
+            "--json",
+        ]
+    )
     assert rc == 0
     s = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert s["cycles"] == 100 and s["faults"] == 0

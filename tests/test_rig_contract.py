@@ -135,6 +135,14 @@ def test_closed_loop_run_and_log(make, tmp_path) -> None:  # type: ignore[no-unt
     assert np.allclose([float(x) for x in rows["p1_cmd_kpa"]], res.p1_cmd / 1e3, rtol=1e-8)
     assert set(rows["status"]) == {"optimal"}
     s = res.summary()
-    for key in ("angle_rms_deg", "angle_max_deg", "stiffness_rms", "solve_ms_median",
-                "solve_ms_p99", "overruns", "fallbacks", "faults"):
+    for key in (
+        "angle_rms_deg",
+        "angle_max_deg",
+        "stiffness_rms",
+        "solve_ms_median",
+        "solve_ms_p99",
+        "overruns",
+        "fallbacks",
+        "faults",
+    ):
         assert key in s

@@ -23,8 +23,9 @@ def rig(policy: str = "hold", timeout: float = 0.05, wd: int = 100, **kw: object
     clock = FakeClock(100.0)
     tr = FakeTransport(P, clock)
     tr.core.t0 = 100.0
-    safety = SafetyConfig.from_params(P, safe_state=policy, timeout=timeout, rig_watchdog_ms=wd,
-                                      **kw)
+    safety = SafetyConfig.from_params(
+        P, safe_state=policy, timeout=timeout, rig_watchdog_ms=wd, **kw
+    )
     return UdpDriver("127.0.0.1", 9, P, safety=safety, clock=clock, transport=tr), tr, clock
 
 
@@ -67,9 +68,10 @@ def test_write_before_activate_refused() -> None:
     assert tr.sent == []
 
 
-@pytest.mark.parametrize(("policy", "mode", "wd"), [("hold", Mode.HOLD, 100),
-                                                    ("vent", Mode.VENT, 100),
-                                                    ("ramp", Mode.HOLD, 5)])
+@pytest.mark.parametrize(
+    ("policy", "mode", "wd"),
+    [("hold", Mode.HOLD, 100), ("vent", Mode.VENT, 100), ("ramp", Mode.HOLD, 5)],
+)
 def test_host_watchdog_fires_exactly_once(policy: str, mode: Mode, wd: int) -> None:
     d, tr, clock = rig(policy=policy, timeout=0.05)
     d.configure()
@@ -267,8 +269,9 @@ def test_clamp_and_slew_limit() -> None:
     assert d.write(PressureCommand(400e3, -5e3)) == pytest.approx((300e3, 0.0))
 
 
-@pytest.mark.parametrize("url", ["udp://host", "udp://:80", "tcp://a:1", "udp://a:0",
-                                 "udp://a:70000"])
+@pytest.mark.parametrize(
+    "url", ["udp://host", "udp://:80", "tcp://a:1", "udp://a:0", "udp://a:70000"]
+)
 def test_bad_urls(url: str) -> None:
     with pytest.raises(InvalidInputError) as info:
         parse_udp_url(url)

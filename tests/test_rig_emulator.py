@@ -16,8 +16,9 @@ from hea_opt.rig.testing import IdealPlant
 P = PRESETS["paper"]
 
 
-def cmd(seq: int, mode: int = 1, p1: float = 50.0, p2: float = 60.0, wd: int = 100,
-        safe: int = 0) -> bytes:
+def cmd(
+    seq: int, mode: int = 1, p1: float = 50.0, p2: float = 60.0, wd: int = 100, safe: int = 0
+) -> bytes:
     return pack_command(Command(mode, seq, wd, 0.0, p1, p2, safe))
 
 

@@ -29,9 +29,15 @@ REF = Trajectory(np.array([0.0, 1.0]), np.radians([0.0, 20.0]), np.array([0.3, 0
 class Scripted:
     """A controller that spends a scripted (fake) compute time and can fail on cue."""
 
-    def __init__(self, clock: FakeClock, compute: dict[int, float] | None = None,
-                 raise_at: int | None = None, exc: BaseException | None = None,
-                 nan_at: int | None = None, fault_at: int | None = None) -> None:
+    def __init__(
+        self,
+        clock: FakeClock,
+        compute: dict[int, float] | None = None,
+        raise_at: int | None = None,
+        exc: BaseException | None = None,
+        nan_at: int | None = None,
+        fault_at: int | None = None,
+    ) -> None:
         self.clock, self.compute = clock, compute or {}
         self.raise_at, self.exc, self.nan_at, self.fault_at = raise_at, exc, nan_at, fault_at
         self.k = 0
@@ -47,15 +53,25 @@ class Scripted:
         if k == self.raise_at:
             raise self.exc or RuntimeError("controller exploded")
         p = math.nan if k == self.nan_at else 50e3
-        return ControlOutput(p, p, Status.OPTIMAL, stiffness_est=0.3,
-                             fault=(k == self.fault_at), fallback=(k == self.fault_at))
+        return ControlOutput(
+            p,
+            p,
+            Status.OPTIMAL,
+            stiffness_est=0.3,
+            fault=(k == self.fault_at),
+            fallback=(k == self.fault_at),
+        )
 
 
 def sim(policy: str = "vent") -> tuple[SimDriver, IdealPlant, FakeClock]:
     plant = IdealPlant(P)
     clock = FakeClock(10.0)
-    d = SimDriver(P, plant=plant, clock=clock,
-                  safety=SafetyConfig.from_params(P, safe_state=policy, slew_rate=math.inf))
+    d = SimDriver(
+        P,
+        plant=plant,
+        clock=clock,
+        safety=SafetyConfig.from_params(P, safe_state=policy, slew_rate=math.inf),
+    )
     return d, plant, clock
 
 
@@ -87,13 +103,13 @@ def test_overrun_counted_and_missed_slot_skipped() -> None:
 
 
 @pytest.mark.parametrize("exc", [RuntimeError("controller exploded"), KeyboardInterrupt()])
-def test_exception_puts_rig_safe_then_propagates_with_log_whole(exc: BaseException,
-                                                               tmp_path: Path) -> None:
+def test_exception_puts_rig_safe_then_propagates_with_log_whole(
+    exc: BaseException, tmp_path: Path
+) -> None:
     d, plant, clock = sim("vent")
     log = tmp_path / "run.csv"
     with pytest.raises(type(exc)) as info:
-        run_closed_loop(d, Scripted(clock, raise_at=10, exc=exc), REF, rate_hz=100.0,
-                        log_path=log)
+        run_closed_loop(d, Scripted(clock, raise_at=10, exc=exc), REF, rate_hz=100.0, log_path=log)
     assert d.command == (0.0, 0.0)  # vented before the exception left the loop
     res: RunResult = info.value.run_result  # type: ignore[attr-defined]
     assert res.cycles == 10 and res.faults == 1
@@ -121,8 +137,14 @@ def test_controller_fault_ends_run_safely() -> None:
 def test_rig_timeout_in_loop_is_exact_and_once(tmp_path: Path) -> None:
     clock = FakeClock(0.0)
     tr = FakeTransport(P, clock)
-    d = UdpDriver("127.0.0.1", 9, P, clock=clock, transport=tr,
-                  safety=SafetyConfig.from_params(P, safe_state="vent", timeout=0.05))
+    d = UdpDriver(
+        "127.0.0.1",
+        9,
+        P,
+        clock=clock,
+        transport=tr,
+        safety=SafetyConfig.from_params(P, safe_state="vent", timeout=0.05),
+    )
 
     class Cut(Scripted):
         def step(self, state, reference):  # type: ignore[no-untyped-def]
@@ -156,12 +178,20 @@ def test_same_seed_same_run() -> None:
 def test_summary_against_hand_numbers() -> None:
     n = 4
     res = RunResult(
-        rate_hz=100.0, t=np.arange(n) / 100, angle_ref=np.zeros(n),
-        angle=np.radians([1.0, -1.0, 1.0, -3.0]), stiffness_ref=np.full(n, 0.2),
-        stiffness_est=np.array([0.3, 0.1, math.nan, 0.2]), p1_cmd=np.zeros(n),
-        p2_cmd=np.zeros(n), p1=np.zeros(n), p2=np.zeros(n),
-        solve_time=np.array([1e-3, 2e-3, 3e-3, 4e-3]), status=["optimal"] * n,
-        jitter=np.zeros(n), overruns=1,
+        rate_hz=100.0,
+        t=np.arange(n) / 100,
+        angle_ref=np.zeros(n),
+        angle=np.radians([1.0, -1.0, 1.0, -3.0]),
+        stiffness_ref=np.full(n, 0.2),
+        stiffness_est=np.array([0.3, 0.1, math.nan, 0.2]),
+        p1_cmd=np.zeros(n),
+        p2_cmd=np.zeros(n),
+        p1=np.zeros(n),
+        p2=np.zeros(n),
+        solve_time=np.array([1e-3, 2e-3, 3e-3, 4e-3]),
+        status=["optimal"] * n,
+        jitter=np.zeros(n),
+        overruns=1,
     )
     s = res.summary()
     assert s["angle_rms_deg"] == pytest.approx(math.sqrt((1 + 1 + 1 + 9) / 4))
@@ -192,9 +222,12 @@ def test_log_flush_policy_loses_at_most_100ms(tmp_path: Path) -> None:
 
 def test_bad_arguments_refused_before_anything_moves() -> None:
     d, plant, clock = sim()
-    for kw, field in (({"rate_hz": 0.0}, "rate"), ({"rate_hz": math.nan}, "rate"),
-                      ({"rate_hz": 100.0, "horizon": 0}, "horizon"),
-                      ({"rate_hz": 100.0, "duration": -1.0}, "duration")):
+    for kw, field in (
+        ({"rate_hz": 0.0}, "rate"),
+        ({"rate_hz": math.nan}, "rate"),
+        ({"rate_hz": 100.0, "horizon": 0}, "horizon"),
+        ({"rate_hz": 100.0, "duration": -1.0}, "duration"),
+    ):
         with pytest.raises(InvalidInputError) as info:
             run_closed_loop(d, Scripted(clock), REF, **kw)  # type: ignore[arg-type]
         assert info.value.field == field

@@ -58,10 +58,20 @@ STATE_BODY_HEX = (
     "00000000"
 )
 
-CMD = Command(mode=1, seq=7, watchdog_ms=100, t_host=1.5, p1_kpa=100.0, p2_kpa=250.0,
-              safe_state=2)
-STATE = State(flags=9, seq_echo=7, state_seq=42, t_rig=2.0, angle=-0.5, p1_kpa=100.0,
-              p2_kpa=250.0, f1=3.0, f2=0.25, p_max_kpa=300.0, fault=0)
+CMD = Command(mode=1, seq=7, watchdog_ms=100, t_host=1.5, p1_kpa=100.0, p2_kpa=250.0, safe_state=2)
+STATE = State(
+    flags=9,
+    seq_echo=7,
+    state_seq=42,
+    t_rig=2.0,
+    angle=-0.5,
+    p1_kpa=100.0,
+    p2_kpa=250.0,
+    f1=3.0,
+    f2=0.25,
+    p_max_kpa=300.0,
+    fault=0,
+)
 
 
 def test_command_bytes_exact() -> None:
@@ -146,11 +156,17 @@ u32 = st.integers(0, 2**32 - 1)
 
 
 @given(
-    mode=st.integers(0, 3), seq=u32, wd=st.integers(5, 1000), t=finite, p1=finite, p2=finite,
+    mode=st.integers(0, 3),
+    seq=u32,
+    wd=st.integers(5, 1000),
+    t=finite,
+    p1=finite,
+    p2=finite,
     safe=st.integers(0, 2),
 )
-def test_command_round_trip(mode: int, seq: int, wd: int, t: float, p1: float, p2: float,
-                            safe: int) -> None:
+def test_command_round_trip(
+    mode: int, seq: int, wd: int, t: float, p1: float, p2: float, safe: int
+) -> None:
     cmd = Command(mode, seq, wd, t, p1, p2, safe)
     data = pack_command(cmd)
     assert len(data) == 48

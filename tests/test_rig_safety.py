@@ -40,8 +40,14 @@ def _bypass(driver: Any) -> None:
 def _udp() -> tuple[UdpDriver, FakeTransport]:
     clock = FakeClock()
     tr = FakeTransport(P, clock)
-    d = UdpDriver("127.0.0.1", 9, P, safety=SafetyConfig.from_params(P, safe_state="hold"),
-                  clock=clock, transport=tr)
+    d = UdpDriver(
+        "127.0.0.1",
+        9,
+        P,
+        safety=SafetyConfig.from_params(P, safe_state="hold"),
+        clock=clock,
+        transport=tr,
+    )
     d.configure()
     d.activate()
     _bypass(d)
@@ -144,10 +150,15 @@ def test_filter_refuses_non_finite(bad: float) -> None:
 
 @pytest.mark.parametrize(
     ("field", "kw"),
-    [("safety.p_max", {"p_min": 1.0, "p_max": 1.0}), ("safety.timeout", {"timeout": 0.0}),
-     ("safety.timeout", {"timeout": math.nan}), ("safety.rig_watchdog_ms", {"rig_watchdog_ms": 4}),
-     ("safety.rig_watchdog_ms", {"rig_watchdog_ms": 1001}),
-     ("safety.slew_rate", {"slew_rate": math.nan}), ("safe_state", {"safe_state": "limp"})],
+    [
+        ("safety.p_max", {"p_min": 1.0, "p_max": 1.0}),
+        ("safety.timeout", {"timeout": 0.0}),
+        ("safety.timeout", {"timeout": math.nan}),
+        ("safety.rig_watchdog_ms", {"rig_watchdog_ms": 4}),
+        ("safety.rig_watchdog_ms", {"rig_watchdog_ms": 1001}),
+        ("safety.slew_rate", {"slew_rate": math.nan}),
+        ("safe_state", {"safe_state": "limp"}),
+    ],
 )
 def test_safety_config_refuses(field: str, kw: dict[str, Any]) -> None:
     with pytest.raises(InvalidInputError) as info:

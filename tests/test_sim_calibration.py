@@ -76,8 +76,9 @@ def test_cli_spring_writes_a_toml_both_planner_and_plant_accept(tmp_path: Path, 
     csv_path = tmp_path / "spring.csv"
     write_csv(csv_path, ["displacement_mm", "force_n"], [d * 1e3, f])
     out = tmp_path / "fitted.toml"
-    rc = main(["calibrate", "spring", "--csv", str(csv_path), "--order", "3", "--out", str(out),
-               "--json"])
+    rc = main(
+        ["calibrate", "spring", "--csv", str(csv_path), "--order", "3", "--out", str(out), "--json"]
+    )
     assert rc == 0
     import json
 
@@ -103,8 +104,10 @@ def test_cli_elongation_round_trip(tmp_path: Path) -> None:
     log = tmp_path / "log.csv"
     write_csv(log, ["p1_kpa", "p2_kpa", "angle_deg"], [p1 / 1e3, p2 / 1e3, np.degrees(th)])
     out = tmp_path / "c.toml"
-    assert main(["calibrate", "elongation", "--csv", str(log), "--params", "paper",
-                 "--out", str(out)]) == 0
+    assert (
+        main(["calibrate", "elongation", "--csv", str(log), "--params", "paper", "--out", str(out)])
+        == 0
+    )
     got, _ = load_plant_config(out)
     assert got.A1 == pytest.approx(6.0e-8, rel=TOL["sim_calib_rel"])
     assert got.A2 == pytest.approx(6.0e-8, rel=TOL["sim_calib_rel"])
@@ -150,8 +153,23 @@ def test_base_file_plant_table_is_kept(tmp_path: Path) -> None:
     csv_path = tmp_path / "s.csv"
     write_csv(csv_path, ["displacement_m", "force_n"], [d, f])
     out = tmp_path / "o.toml"
-    assert main(["calibrate", "spring", "--csv", str(csv_path), "--order", "3", "--params",
-                 str(base), "--out", str(out)]) == 0
+    assert (
+        main(
+            [
+                "calibrate",
+                "spring",
+                "--csv",
+                str(csv_path),
+                "--order",
+                "3",
+                "--params",
+                str(base),
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
     _, cfg = load_plant_config(out)
     assert cfg.regulator.dead_time == 0.04
     assert cfg.spring.force_poly == pytest.approx(CUBIC, rel=TOL["sim_calib_noiseless_rel"])

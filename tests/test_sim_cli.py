@@ -22,21 +22,43 @@ def _json(capsys) -> dict:
 
 
 def test_push_test_json(capsys) -> None:
-    assert main(["push-test", "--stiffness", "0.2", "--trials", "2", "--push-deg", "5,15",
-                 "--json"]) == 0
+    assert (
+        main(["push-test", "--stiffness", "0.2", "--trials", "2", "--push-deg", "5,15", "--json"])
+        == 0
+    )
     out = _json(capsys)
     assert out["stiffness_cmd"] == 0.2
     assert [r["push_deg"] for r in out["rows"]] == [5.0, 15.0]
     for row in out["rows"]:
-        assert set(row) >= {"push_deg", "force_n_mean", "force_n_sd", "stiffness_mean",
-                            "stiffness_sd"}
+        assert set(row) >= {
+            "push_deg",
+            "force_n_mean",
+            "force_n_sd",
+            "stiffness_mean",
+            "stiffness_sd",
+        }
         assert row["stiffness_mean"] == pytest.approx(0.2, rel=TOL["sim_push_rel"])
 
 
 def test_step_test_takes_negative_lists_as_typed(capsys, tmp_path: Path) -> None:
     png = tmp_path / "fig7.png"
-    assert main(["step-test", "--stiffness", "0.1", "--angles", "-90,-60,30", "--trials", "1",
-                 "--json", "--plot", str(png)]) == 0
+    assert (
+        main(
+            [
+                "step-test",
+                "--stiffness",
+                "0.1",
+                "--angles",
+                "-90,-60,30",
+                "--trials",
+                "1",
+                "--json",
+                "--plot",
+                str(png),
+            ]
+        )
+        == 0
+    )
     out = _json(capsys)
     assert [r["cmd_deg"] for r in out["rows"]] == [-90.0, -60.0, 30.0]
     for row in out["rows"]:
@@ -46,16 +68,47 @@ def test_step_test_takes_negative_lists_as_typed(capsys, tmp_path: Path) -> None
 
 
 def test_step_test_table_and_hysteresis_flag(capsys) -> None:
-    assert main(["step-test", "--stiffness", "0.1", "--angles", "90", "--trials", "1",
-                 "--hysteresis", "on"]) == 0
+    assert (
+        main(
+            [
+                "step-test",
+                "--stiffness",
+                "0.1",
+                "--angles",
+                "90",
+                "--trials",
+                "1",
+                "--hysteresis",
+                "on",
+            ]
+        )
+        == 0
+    )
     text = capsys.readouterr().out
     assert "hysteresis on" in text and "90" in text
 
 
 def test_simulate_writes_log_and_plot(capsys, tmp_path: Path) -> None:
     log, png = tmp_path / "run.csv", tmp_path / "run.png"
-    assert main(["simulate", "--p1", "200", "--p2", "100", "--duration", "0.5", "--log",
-                 str(log), "--plot", str(png), "--json"]) == 0
+    assert (
+        main(
+            [
+                "simulate",
+                "--p1",
+                "200",
+                "--p2",
+                "100",
+                "--duration",
+                "0.5",
+                "--log",
+                str(log),
+                "--plot",
+                str(png),
+                "--json",
+            ]
+        )
+        == 0
+    )
     out = _json(capsys)
     assert out["steps"] == 500
     lines = log.read_text().splitlines()
@@ -67,8 +120,23 @@ def test_plant_params_file_changes_the_plant(capsys, tmp_path: Path) -> None:
     cfg = PlantConfig().with_regulator(dead_time=0.0, tau=0.01, deadband=0.0)
     f = tmp_path / "rig.toml"
     f.write_text(plant_toml(P.with_(A1=6.5e-8, A2=6.5e-8), cfg))
-    assert main(["simulate", "--p1", "150", "--p2", "100", "--duration", "2", "--json",
-                 "--plant-params", str(f)]) == 0
+    assert (
+        main(
+            [
+                "simulate",
+                "--p1",
+                "150",
+                "--p2",
+                "100",
+                "--duration",
+                "2",
+                "--json",
+                "--plant-params",
+                str(f),
+            ]
+        )
+        == 0
+    )
     out = _json(capsys)
     th = (1.1e3 * 6.5e-8 * 5 * 50e3) / (2.2e3 * 0.019)  # eq (2): k c (P1 - P2) / (2 k r)
     assert out["final_angle_deg"] == pytest.approx(math.degrees(th), abs=TOL["sim_settle_2s_deg"])
@@ -92,15 +160,15 @@ def test_plant_toml_round_trip(tmp_path: Path) -> None:
         ("[other]\nx = 1\n", "other"),
     ],
 )
-def test_unknown_or_bad_plant_keys_are_refused_by_name(tmp_path: Path, capsys, table: str,
-                                                       field: str) -> None:
+def test_unknown_or_bad_plant_keys_are_refused_by_name(
+    tmp_path: Path, capsys, table: str, field: str
+) -> None:
     f = tmp_path / "bad.toml"
     f.write_text(P.to_toml() + "\n" + table)
     with pytest.raises(InvalidInputError) as exc:
         load_plant_config(f)
     assert exc.value.field == f"bad.toml.{field}"
-    assert main(["push-test", "--stiffness", "0.1", "--trials", "1", "--plant-params",
-                 str(f)]) == 2
+    assert main(["push-test", "--stiffness", "0.1", "--trials", "1", "--plant-params", str(f)]) == 2
     assert field in capsys.readouterr().err
 
 
@@ -118,8 +186,7 @@ def test_unknown_or_bad_plant_keys_are_refused_by_name(tmp_path: Path, capsys, t
         (["simulate", "--p1", "-5", "--p2", "0", "--duration", "1"], "p1"),
         (["simulate", "--p1", "5", "--p2", "0", "--duration", "inf"], "duration"),
         (["simulate", "--p1", "5", "--p2", "0", "--duration", "1e-5"], "duration"),
-        (["simulate", "--p1", "5", "--p2", "0", "--duration", "1", "--theta0", "200"],
-         "theta0"),
+        (["simulate", "--p1", "5", "--p2", "0", "--duration", "1", "--theta0", "200"], "theta0"),
         (["simulate", "--p1", "5", "--p2", "x", "--duration", "1"], "p2"),
     ],
 )
@@ -134,11 +201,11 @@ def test_wrong_type_in_a_plant_subtable_names_the_key(tmp_path: Path, capsys) ->
     """B2: `fill_rate = [1]` named the table and leaked Python's float() wording."""
     for table, key in (
         ("[plant.regulator]\nfill_rate = [1]\n", "plant.regulator.fill_rate"),
-        ("[plant.regulator]\ntau = \"fast\"\n", "plant.regulator.tau"),
+        ('[plant.regulator]\ntau = "fast"\n', "plant.regulator.tau"),
         ("[plant.joint]\ninertia = true\n", "plant.joint.inertia"),
         ("[plant.hysteresis]\nenabled = 1\n", "plant.hysteresis.enabled"),
         ("[plant.sensor]\npulses_per_rev = 2000.5\n", "plant.sensor.pulses_per_rev"),
-        ("[plant]\ndt = \"1ms\"\n", "plant.dt"),
+        ('[plant]\ndt = "1ms"\n', "plant.dt"),
     ):
         f = tmp_path / "file.toml"
         f.write_text(P.to_toml() + "\n" + table)
@@ -146,7 +213,7 @@ def test_wrong_type_in_a_plant_subtable_names_the_key(tmp_path: Path, capsys) ->
             load_plant_config(f)
         assert exc.value.field == f"file.toml.{key}"
         assert "argument" not in str(exc.value)
-    f.write_text(P.to_toml() + "\n[plant.spring]\nforce_poly = [900.0, \"x\"]\n")
+    f.write_text(P.to_toml() + '\n[plant.spring]\nforce_poly = [900.0, "x"]\n')
     with pytest.raises(InvalidInputError) as exc:
         load_plant_config(f)
     assert (exc.value.field, exc.value.index) == ("file.toml.plant.spring.force_poly", 1)
@@ -164,8 +231,12 @@ def test_simulate_reports_the_plants_equilibrium_at_the_applied_pressures(capsys
     assert out["equilibrium_angle_deg"] == pytest.approx(math.degrees(float(th)), rel=1e-12)
     assert out["stiffness_nm_per_rad"] == pytest.approx(float(k), rel=1e-12)
     # the slack case: K* < 0, reported as such, and the spring that acts is 0
-    assert main(["simulate", "--p1", "300", "--p2", "300", "--theta0", "1", "--duration", "1",
-                 "--json"]) == 0
+    assert (
+        main(
+            ["simulate", "--p1", "300", "--p2", "300", "--theta0", "1", "--duration", "1", "--json"]
+        )
+        == 0
+    )
     out = _json(capsys)
     assert out["stiffness_nm_per_rad"] < 0.0 and out["effective_stiffness_nm_per_rad"] == 0.0
     assert abs(out["final_angle_deg"]) <= 1.0
@@ -174,8 +245,10 @@ def test_simulate_reports_the_plants_equilibrium_at_the_applied_pressures(capsys
 
 def test_push_test_json_with_several_stiffnesses(capsys) -> None:
     """C2: one K gives issue 3's object; several give {"results": [that object, ...]}."""
-    assert main(["push-test", "--stiffness", "0.1,0.3", "--trials", "1", "--push-deg", "10",
-                 "--json"]) == 0
+    assert (
+        main(["push-test", "--stiffness", "0.1,0.3", "--trials", "1", "--push-deg", "10", "--json"])
+        == 0
+    )
     out = _json(capsys)
     assert list(out) == ["results"]
     assert [r["stiffness_cmd"] for r in out["results"]] == [0.1, 0.3]

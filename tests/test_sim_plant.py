@@ -185,8 +185,9 @@ def test_same_seed_in_a_fresh_process() -> None:
         "p.advance(2e5, 1e5, 0.2); s = p.read(); print(repr((s.angle, s.p1, s.f1)))\n"
     )
     outs = [
-        subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
-        .stdout
+        subprocess.run(
+            [sys.executable, "-c", code], capture_output=True, text=True, check=True
+        ).stdout
         for _ in range(2)
     ]
     plant = Plant(P, seed=7)
@@ -254,13 +255,10 @@ def test_hard_stop_holds_the_arm() -> None:
 
 
 @given(
-    st.lists(
-        st.tuples(st.floats(-2e6, 3e6), st.floats(-2e6, 3e6)), min_size=1, max_size=40
-    ),
+    st.lists(st.tuples(st.floats(-2e6, 3e6), st.floats(-2e6, 3e6)), min_size=1, max_size=40),
     st.booleans(),
 )
-def test_any_finite_commands_keep_the_physics(cmds: list[tuple[float, float]],
-                                              hyst: bool) -> None:
+def test_any_finite_commands_keep_the_physics(cmds: list[tuple[float, float]], hyst: bool) -> None:
     """Total over finite input, including out-of-range and K* <= 0 (slack) pressures, and
     physical: wires only pull (T >= 0), the load cells carry the spring torque
     (r (T2 - T1) = spring torque), a slack joint (K* <= 0) has no spring torque and no
@@ -434,8 +432,9 @@ def test_non_finite_commands_are_always_refused(bad: float, first: bool) -> None
 def test_payload_gravity_statics_and_frequency() -> None:
     """Gravity: K (th - th*) + G sin(th - th_d) = 0 at rest; payload: w^2 = K / (J + m r^2)."""
     m, rp, g = 0.05, 0.06, 9.81
-    cfg = _quiet().with_joint(payload_mass=m, payload_radius=rp, gravity=g,
-                              gravity_down_angle=0.0, damping=0.0)
+    cfg = _quiet().with_joint(
+        payload_mass=m, payload_radius=rp, gravity=g, gravity_down_angle=0.0, damping=0.0
+    )
     p1, p2 = (float(x) for x in inverse_pressures(P, math.radians(40.0), 0.2))
     plant = Plant(P, cfg)
     plant.reset(None, p1, p2)

@@ -31,8 +31,9 @@ def test_step_response_matches_dead_time_and_time_constant(dead_time: float, tau
 
 
 def test_plant_channels_follow_the_same_closed_form() -> None:
-    cfg = PlantConfig().with_regulator(dead_time=0.03, tau=0.08, deadband=0.0,
-                                       fill_rate=math.inf, exhaust_rate=math.inf)
+    cfg = PlantConfig().with_regulator(
+        dead_time=0.03, tau=0.08, deadband=0.0, fill_rate=math.inf, exhaust_rate=math.inf
+    )
     plant = Plant(PRESETS["paper"], cfg)
     plant.reset(None, 100e3, 100e3)
     p1, p2 = [], []
@@ -49,8 +50,14 @@ def test_plant_channels_follow_the_same_closed_form() -> None:
 def test_time_constant_rises_with_pressure() -> None:
     # dp/dt = (P - p) / (tau0 + a p)  =>  t(p) = -(tau0 + a P) ln(1 - p/P) - a p  (from p = 0)
     tau0, a, P = 0.04, 3e-7, 300e3
-    cfg = RegulatorConfig(dead_time=0.0, tau=tau0, tau_per_pa=a, deadband=0.0,
-                          fill_rate=math.inf, exhaust_rate=math.inf)
+    cfg = RegulatorConfig(
+        dead_time=0.0,
+        tau=tau0,
+        tau_per_pa=a,
+        deadband=0.0,
+        fill_rate=math.inf,
+        exhaust_rate=math.inf,
+    )
     out = _response(cfg, P, 2000)
     for frac in (0.3, 0.632, 0.9):
         t_exact = -(tau0 + a * P) * math.log(1 - frac) - a * frac * P
@@ -62,8 +69,9 @@ def test_time_constant_rises_with_pressure() -> None:
 
 
 def test_fill_and_exhaust_rates_are_limited() -> None:
-    cfg = RegulatorConfig(dead_time=0.0, tau=0.01, tau_per_pa=0.0, deadband=0.0,
-                          fill_rate=1e6, exhaust_rate=2e6)
+    cfg = RegulatorConfig(
+        dead_time=0.0, tau=0.01, tau_per_pa=0.0, deadband=0.0, fill_rate=1e6, exhaust_rate=2e6
+    )
     up = _response(cfg, 300e3, 500)
     assert np.max(np.diff(np.r_[0.0, up])) == pytest.approx(1e6 * DT, rel=1e-12)
     assert up[99] == pytest.approx(100e3, rel=1e-12)  # 0.1 s at 1 MPa/s
@@ -75,22 +83,30 @@ def test_deadband_ignores_small_changes_and_follows_large_ones_to_the_end() -> N
     """F4: a dead-band on the setpoint, not a bias: a change within it is ignored, a larger
     step is followed exactly as the first-order closed form, all the way to the command."""
     db, tau = 5e3, 0.04
-    cfg = RegulatorConfig(dead_time=0.0, tau=tau, tau_per_pa=0.0, deadband=db,
-                          fill_rate=math.inf, exhaust_rate=math.inf)
+    cfg = RegulatorConfig(
+        dead_time=0.0,
+        tau=tau,
+        tau_per_pa=0.0,
+        deadband=db,
+        fill_rate=math.inf,
+        exhaust_rate=math.inf,
+    )
     held = _response(cfg, 104e3, 300, p0=100e3)
     assert np.all(held == 100e3)
     moved = _response(cfg, 150e3, 2000, p0=100e3)
     t = DT * np.arange(1, 2001)
-    np.testing.assert_allclose(moved, 150e3 - 50e3 * np.exp(-t / tau),
-                               rtol=TOL["sim_regulator_rel"])
+    np.testing.assert_allclose(
+        moved, 150e3 - 50e3 * np.exp(-t / tau), rtol=TOL["sim_regulator_rel"]
+    )
 
 
 def test_deadband_return_moves_larger_than_the_band_happen() -> None:
     """Before: after a step the output rested one band short and a return move smaller
     than the band was never made. Now: up 50 kPa (accepted, reached), back down by 8 kPa
     (> 5 kPa band: accepted, reached), then 3 kPa more (within the band: ignored)."""
-    ch = RegulatorChannel(RegulatorConfig(dead_time=0.0, tau=0.04, tau_per_pa=0.0,
-                                          deadband=5e3), DT)
+    ch = RegulatorChannel(
+        RegulatorConfig(dead_time=0.0, tau=0.04, tau_per_pa=0.0, deadband=5e3), DT
+    )
     ch.reset(100e3)
     for cmd, expect in ((150e3, 150e3), (142e3, 142e3), (139e3, 142e3)):
         for _ in range(2000):

@@ -82,9 +82,7 @@ class QpBackend(Protocol):
 
     calls: int
 
-    def setup(
-        self, P: sp.csc_matrix, q: Array, A: sp.csc_matrix, l: Array, u: Array
-    ) -> None: ...
+    def setup(self, P: sp.csc_matrix, q: Array, A: sp.csc_matrix, l: Array, u: Array) -> None: ...
 
     def update(self, q: Array, l: Array, u: Array, Px: Array, Ax: Array) -> None: ...
 
@@ -133,9 +131,7 @@ class OsqpBackend:
         self._solver: object | None = None
         self.calls = 0
 
-    def setup(
-        self, P: sp.csc_matrix, q: Array, A: sp.csc_matrix, l: Array, u: Array
-    ) -> None:
+    def setup(self, P: sp.csc_matrix, q: Array, A: sp.csc_matrix, l: Array, u: Array) -> None:
         import osqp
 
         solver = osqp.OSQP()
@@ -149,10 +145,14 @@ class OsqpBackend:
         # call (derivative caches, an info namespace); the extension object underneath
         # does the same work directly. Fall back to the wrapper if it is not there.
         ext = getattr(solver, "_solver", None)
-        self._ext = ext if all(
-            hasattr(ext, a) for a in ("update_data_vec", "update_data_mat", "solve", "info",
-                                      "solution")
-        ) else None
+        self._ext = (
+            ext
+            if all(
+                hasattr(ext, a)
+                for a in ("update_data_vec", "update_data_mat", "solve", "info", "solution")
+            )
+            else None
+        )
 
     def _s(self) -> Any:
         if self._solver is None:
@@ -208,9 +208,7 @@ class QrqpBackend:
         self._x0: Array | None = None
         self._lam: Array | None = None
 
-    def setup(
-        self, P: sp.csc_matrix, q: Array, A: sp.csc_matrix, l: Array, u: Array
-    ) -> None:
+    def setup(self, P: sp.csc_matrix, q: Array, A: sp.csc_matrix, l: Array, u: Array) -> None:
         import casadi as ca
 
         Pf = sp.triu(P).tocsc()
@@ -220,8 +218,13 @@ class QrqpBackend:
         self._A = A.copy()
         h_sp = ca.Sparsity(Pf.shape[0], Pf.shape[1], Pf.indptr.tolist(), Pf.indices.tolist())
         a_sp = ca.Sparsity(A.shape[0], A.shape[1], A.indptr.tolist(), A.indices.tolist())
-        opts = {"max_iter": self.max_iter, "print_iter": False, "print_header": False,
-                "print_info": False, "error_on_fail": False}
+        opts = {
+            "max_iter": self.max_iter,
+            "print_iter": False,
+            "print_header": False,
+            "print_info": False,
+            "error_on_fail": False,
+        }
         self._solver = ca.conic("qp", "qrqp", {"h": h_sp, "a": a_sp}, opts)
         self._q, self._l, self._u = q.copy(), l.copy(), u.copy()
 
@@ -310,9 +313,7 @@ class FailingBackend:
         self.cold_starts = 0
         self._n = 0
 
-    def setup(
-        self, P: sp.csc_matrix, q: Array, A: sp.csc_matrix, l: Array, u: Array
-    ) -> None:
+    def setup(self, P: sp.csc_matrix, q: Array, A: sp.csc_matrix, l: Array, u: Array) -> None:
         self._n = P.shape[0]
         self.inner.setup(P, q, A, l, u)
 

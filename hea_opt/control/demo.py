@@ -27,8 +27,9 @@ def demo_part(out: Path) -> None:
             f"{m['stiffness_rms']:.4f} N m/rad, step median {m['step_ms_median']:.3f} ms, "
             f"{m['pressure_violations']} pressures out of bounds"
         )
-    fig = plot_mpc_comparison(runs, params.p_min, params.p_max,
-                              title="MPC vs feedforward: hysteresis, 10 % model error")
+    fig = plot_mpc_comparison(
+        runs, params.p_min, params.p_max, title="MPC vs feedforward: hysteresis, 10 % model error"
+    )
     path = out / "control_mpc_vs_feedforward.png"
     fig.savefig(path, dpi=110)
     print(f"    wrote {path}")

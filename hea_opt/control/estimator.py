@@ -76,8 +76,15 @@ class OffsetEstimator:
         self.config = c = config or EstimatorConfig()
         self.Q = np.diag(
             np.square(
-                [c.angle_process_sd, c.omega_sd, c.pressure_process_sd, c.pressure_process_sd,
-                 c.torque_walk_sd, c.pressure_walk_sd, c.pressure_walk_sd]
+                [
+                    c.angle_process_sd,
+                    c.omega_sd,
+                    c.pressure_process_sd,
+                    c.pressure_process_sd,
+                    c.torque_walk_sd,
+                    c.pressure_walk_sd,
+                    c.pressure_walk_sd,
+                ]
             )
         )
         self.R = np.diag(np.square([c.angle_sd, c.pressure_sd, c.pressure_sd]))
@@ -95,8 +102,9 @@ class OffsetEstimator:
         self._u = np.zeros(2 * NU)
         self._z_new = np.zeros(NZ)
         self._P_new = np.zeros((NZ, NZ), order="F")
-        self._eval = bind_buffers(fun, [self.z, self.P, self._meas, self._u],
-                                  [self._z_new, self._P_new])
+        self._eval = bind_buffers(
+            fun, [self.z, self.P, self._meas, self._u], [self._z_new, self._P_new]
+        )
         self.initialised = False
 
     def _ekf_function(self) -> ca.Function:
@@ -145,7 +153,11 @@ class OffsetEstimator:
         self.initialised = True
 
     def update(
-        self, angle: float, p1: float, p2: float, u_applied: Array | None,
+        self,
+        angle: float,
+        p1: float,
+        p2: float,
+        u_applied: Array | None,
         u_before: Array | None = None,
     ) -> Array:
         """Predict over one period with the command that acted on the regulators during

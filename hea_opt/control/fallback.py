@@ -17,9 +17,7 @@ from numpy.typing import NDArray
 Array = NDArray[np.float64]
 
 
-def limit(
-    cmd: Array, last: Array | None, p_min: float, p_max: float, slew_step: float
-) -> Array:
+def limit(cmd: Array, last: Array | None, p_min: float, p_max: float, slew_step: float) -> Array:
     """``cmd`` made finite, slew-limited from ``last`` and clipped to [p_min, p_max] [Pa]."""
     out = np.array(cmd, dtype=float)
     base = np.full(out.shape, p_min) if last is None else np.asarray(last, dtype=float)

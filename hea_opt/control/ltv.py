@@ -46,7 +46,5 @@ class LtvMpc(MpcBase):
     ) -> None:
         super().__init__(params, rate_hz=rate_hz, horizon=horizon, **options)
 
-    def _linearisation(
-        self, ref: Trajectory, p_eq: Array, u_ff: Array
-    ) -> tuple[Array, Array]:
+    def _linearisation(self, ref: Trajectory, p_eq: Array, u_ff: Array) -> tuple[Array, Array]:
         return self._reference_linearisation(ref, p_eq, u_ff)

@@ -95,10 +95,22 @@ class MpcBase:
             raise InvalidInputError("horizon", f"must be an int >= 2, got {horizon!r}")
         self.n = n = int(horizon)
         opts = dict(options)
-        known = {
-            "model", "weights", "estimator", "blocks", "con_stride", "jit", "backend",
-            "max_failures", "deadline", "clock",
-        } | _WEIGHT_NAMES | set(self._extra_options)
+        known = (
+            {
+                "model",
+                "weights",
+                "estimator",
+                "blocks",
+                "con_stride",
+                "jit",
+                "backend",
+                "max_failures",
+                "deadline",
+                "clock",
+            }
+            | _WEIGHT_NAMES
+            | set(self._extra_options)
+        )
         for key in opts:
             if key not in known:
                 raise InvalidInputError(f"options.{key}", "unknown option")
@@ -111,8 +123,9 @@ class MpcBase:
         )
         if not isinstance(weights, QpWeights):
             raise InvalidInputError("options.weights", "expected a QpWeights")
-        wchanges = {k: finite_scalar(f"options.{k}", opts.pop(k)) for k in list(opts)
-                    if k in _WEIGHT_NAMES}
+        wchanges = {
+            k: finite_scalar(f"options.{k}", opts.pop(k)) for k in list(opts) if k in _WEIGHT_NAMES
+        }
         self.weights = replace(weights, **wchanges)
         w = self.weights
         if not (params.p_min <= w.p_min < w.p_max <= params.p_max):
@@ -125,8 +138,9 @@ class MpcBase:
         con_stride = int(opts.pop("con_stride", 5))
         jit = _bool("options.jit", opts.pop("jit", True))
         deadline = opts.pop("deadline", None)
-        self.deadline = self.dt if deadline is None else positive_scalar("options.deadline",
-                                                                         deadline)
+        self.deadline = (
+            self.dt if deadline is None else positive_scalar("options.deadline", deadline)
+        )
         backend = opts.pop("backend", None)
         if backend is None or backend == "osqp":
             backend = OsqpBackend(time_limit=self.deadline)
@@ -197,8 +211,7 @@ class MpcBase:
         if ref.torque is None:
             p_eq = self._inverse(ref.angle, ref.stiffness)
         else:
-            p_eq = np.vstack(inverse_pressures(self.params, ref.angle, ref.stiffness,
-                                               ref.torque))
+            p_eq = np.vstack(inverse_pressures(self.params, ref.angle, ref.stiffness, ref.torque))
         np.minimum(np.maximum(p_eq, w.p_min, out=p_eq), w.p_max, out=p_eq)
         if ref.p1 is not None and ref.p2 is not None:
             u_ff = self._uff_buf
@@ -237,9 +250,7 @@ class MpcBase:
         X[2:] = p_eq[:, ix]
         return X, u_ff[:, : self.n]
 
-    def _linearisation(
-        self, ref: Trajectory, p_eq: Array, u_ff: Array
-    ) -> tuple[Array, Array]:
+    def _linearisation(self, ref: Trajectory, p_eq: Array, u_ff: Array) -> tuple[Array, Array]:
         raise NotImplementedError
 
     def _accepted(self, sol: QpSolution, X: Array, data: QpData) -> None:
@@ -291,13 +302,20 @@ class MpcBase:
         self._setup_done = True
 
     def _optimise(
-        self, xm: Array, d: Array, ubuf: Array, ref: Trajectory, p_eq: Array, u_ff: Array,
+        self,
+        xm: Array,
+        d: Array,
+        ubuf: Array,
+        ref: Trajectory,
+        p_eq: Array,
+        u_ff: Array,
         uprev: Array,
     ) -> tuple[QpSolution, QpData | None, Array | None]:
         """Linearise, build, solve (subclasses may iterate). Returns (solution, data, Xlin)."""
         X, U = self._linearisation(ref, p_eq, u_ff)
-        data = self.qp.build(xm, d, ubuf, X, U, self._yref(ref), u_ff[:, : self.n], uprev,
-                             self.weights)
+        data = self.qp.build(
+            xm, d, ubuf, X, U, self._yref(ref), u_ff[:, : self.n], uprev, self.weights
+        )
         return self._solve_qp(data), data, X
 
     def _yref(self, ref: Trajectory) -> Array:
@@ -325,8 +343,9 @@ class MpcBase:
         else:
             # the period just over: sent[1] acted, after sent[0] for the dead time's fraction
             u_before, u_applied = sent[0], sent[1]
-        z = self.estimator.update(float(state.angle), float(state.p1), float(state.p2),
-                                  u_applied, u_before)
+        z = self.estimator.update(
+            float(state.angle), float(state.p1), float(state.p2), u_applied, u_before
+        )
         xm, d = z[:NX].copy(), z[NX:].copy()
         ubuf = self._ubuf
         for j in range(self.D + 1):
@@ -350,9 +369,11 @@ class MpcBase:
                 candidate = plan
             else:
                 if status is Status.OPTIMAL:  # "solved" with a non-finite or out-of-limit x
-                    status = Status.NON_FINITE if (
-                        sol.x is None or not np.all(np.isfinite(sol.x))
-                    ) else Status.NUMERICAL_ERROR
+                    status = (
+                        Status.NON_FINITE
+                        if (sol.x is None or not np.all(np.isfinite(sol.x)))
+                        else Status.NUMERICAL_ERROR
+                    )
                 candidate = None
         except InvalidInputError:
             raise
@@ -388,8 +409,9 @@ class MpcBase:
                     self.backend.cold_start()
                 self._reset_linearisation()
             self._plan_age += 1
-            cmd = shifted_plan_command(self._plan, self._plan_age, uprev, w.p_min, w.p_max,
-                                       self._slew_step)
+            cmd = shifted_plan_command(
+                self._plan, self._plan_age, uprev, w.p_min, w.p_max, self._slew_step
+            )
             if cmd is None:
                 cmd = feedforward_command(u_ff[:, 0], uprev, w.p_min, w.p_max, self._slew_step)
             fallback = True

@@ -91,8 +91,9 @@ class Nmpc(MpcBase):
         self.sqp_tol = positive_scalar("options.sqp_tol", self._extra.get("sqp_tol", 1e-4))
         ipopt_its = self._extra.get("ipopt_max_iter", 100)
         if isinstance(ipopt_its, bool) or not isinstance(ipopt_its, int) or ipopt_its < 1:
-            raise InvalidInputError("options.ipopt_max_iter",
-                                    f"must be an int >= 1, got {ipopt_its!r}")
+            raise InvalidInputError(
+                "options.ipopt_max_iter", f"must be an int >= 1, got {ipopt_its!r}"
+            )
         self._ipopt: ca.Function | None = None
         self.sqp_iterations = 0
         if mode == "ipopt":
@@ -103,9 +104,7 @@ class Nmpc(MpcBase):
         self._Xs: Array | None = None
         self._Us: Array | None = None
 
-    def _linearisation(
-        self, ref: Trajectory, p_eq: Array, u_ff: Array
-    ) -> tuple[Array, Array]:
+    def _linearisation(self, ref: Trajectory, p_eq: Array, u_ff: Array) -> tuple[Array, Array]:
         if self._Xs is None or self._Us is None:
             return self._reference_linearisation(ref, p_eq, u_ff)
         X = np.empty_like(self._Xs)
@@ -129,7 +128,13 @@ class Nmpc(MpcBase):
 
     # optimisation ----------------------------------------------------------------
     def _optimise(
-        self, xm: Array, d: Array, ubuf: Array, ref: Trajectory, p_eq: Array, u_ff: Array,
+        self,
+        xm: Array,
+        d: Array,
+        ubuf: Array,
+        ref: Trajectory,
+        p_eq: Array,
+        u_ff: Array,
         uprev: Array,
     ) -> tuple[QpSolution, QpData | None, Array | None]:
         if self.mode == "rti":
@@ -189,10 +194,17 @@ class Nmpc(MpcBase):
             ubg += [0.0] * NX
             th = X[0, k + 1]
             K = k_star_sym(par, X[2, k + 1], X[3, k + 1])
-            uprev_k = uprev / U_SCALE if k == 0 else V[NU * int(block_of[k - 1]) :
-                                                       NU * int(block_of[k - 1]) + NU]
-            cost += (wv[0] * (th - yref[0, k]) ** 2 + wv[1] * (K - yref[1, k]) ** 2
-                     + wv[2] * ca.sumsqr(u - uprev_k) + wv[3] * ca.sumsqr(u - uff[:, k] / U_SCALE))
+            uprev_k = (
+                uprev / U_SCALE
+                if k == 0
+                else V[NU * int(block_of[k - 1]) : NU * int(block_of[k - 1]) + NU]
+            )
+            cost += (
+                wv[0] * (th - yref[0, k]) ** 2
+                + wv[1] * (K - yref[1, k]) ** 2
+                + wv[2] * ca.sumsqr(u - uprev_k)
+                + wv[3] * ca.sumsqr(u - uff[:, k] / U_SCALE)
+            )
             if k in set(self.qp.con_steps.tolist()):
                 g += [th + S[0], th - S[0], K + S[1]]
                 lbg += ["angle_min", -np.inf, "k_floor"]
@@ -206,15 +218,26 @@ class Nmpc(MpcBase):
         z = ca.vertcat(V, S, ca.vec(X))
         p = ca.vertcat(x0, d, ca.vec(yref), ca.vec(uff), uprev, wv)
         nlp: dict[str, Any] = {"x": z, "f": cost, "g": ca.vertcat(*g), "p": p}
-        opts: dict[str, Any] = {"ipopt.print_level": 0, "print_time": False,
-                                "ipopt.max_iter": max_iter, "ipopt.tol": 1e-8, "ipopt.sb": "yes"}
+        opts: dict[str, Any] = {
+            "ipopt.print_level": 0,
+            "print_time": False,
+            "ipopt.max_iter": max_iter,
+            "ipopt.tol": 1e-8,
+            "ipopt.sb": "yes",
+        }
         self._ipopt = ca.nlpsol("mpc_nlp", "ipopt", nlp, opts)
         self._ipopt_lbg = lbg
         self._ipopt_ubg = ubg
         self._ipopt_nz = z.numel()
 
     def _optimise_ipopt(
-        self, xm: Array, d: Array, ubuf: Array, ref: Trajectory, p_eq: Array, u_ff: Array,
+        self,
+        xm: Array,
+        d: Array,
+        ubuf: Array,
+        ref: Trajectory,
+        p_eq: Array,
+        u_ff: Array,
         uprev: Array,
     ) -> tuple[QpSolution, QpData | None, Array | None]:
         if self._ipopt is None:  # pragma: no cover - built in __init__ for this mode
@@ -224,14 +247,29 @@ class Nmpc(MpcBase):
         w = self.weights
         X, U = self._linearisation(ref, p_eq, u_ff)
         yref = self._yref(ref).copy()
-        data = self.qp.build(xm, d, ubuf, X, U, yref, u_ff[:, : self.n], uprev,
-                             w)  # for x0 (the dead-time prediction)
+        data = self.qp.build(
+            xm, d, ubuf, X, U, yref, u_ff[:, : self.n], uprev, w
+        )  # for x0 (the dead-time prediction)
         x0 = data.x0
         sl = w.slew * self.dt / U_SCALE
-        wv = [w.w_angle, w.w_stiffness, w.w_rate, w.w_ff, w.soft_penalty, w.soft_quadratic,
-              w.angle_min, w.angle_max, w.k_floor]
-        named = {"angle_min": w.angle_min, "angle_max": w.angle_max, "k_floor": w.k_floor,
-                 "slew": sl, "-slew": -sl}
+        wv = [
+            w.w_angle,
+            w.w_stiffness,
+            w.w_rate,
+            w.w_ff,
+            w.soft_penalty,
+            w.soft_quadratic,
+            w.angle_min,
+            w.angle_max,
+            w.k_floor,
+        ]
+        named = {
+            "angle_min": w.angle_min,
+            "angle_max": w.angle_max,
+            "k_floor": w.k_floor,
+            "slew": sl,
+            "-slew": -sl,
+        }
         lbg = np.array([named[b] if isinstance(b, str) else b for b in self._ipopt_lbg])
         ubg = np.array([named[b] if isinstance(b, str) else b for b in self._ipopt_ubg])
         nv = self.qp.nv
@@ -242,8 +280,9 @@ class Nmpc(MpcBase):
         lbx[nv : nv + 2] = 0.0
         Xg = X.copy()
         Xg[:, 0] = x0
-        v0 = np.clip(U[:, np.cumsum((0,) + self.qp.blocks[:-1])].T.ravel() / U_SCALE,
-                     lbx[:nv], ubx[:nv])
+        v0 = np.clip(
+            U[:, np.cumsum((0,) + self.qp.blocks[:-1])].T.ravel() / U_SCALE, lbx[:nv], ubx[:nv]
+        )
         z0 = np.concatenate([v0, np.zeros(2), Xg.T.ravel()])
         p = np.concatenate([x0, d, yref.T.ravel(), u_ff[:, : self.n].T.ravel(), uprev, wv])
         t0 = time.perf_counter()
@@ -252,8 +291,8 @@ class Nmpc(MpcBase):
         raw = str(self._ipopt.stats().get("return_status", "unknown"))
         status = status_from_backend(raw, _IPOPT_STATUS)
         z = np.asarray(out["x"]).ravel()
-        sol = QpSolution(status, z[: nv + 2], None, int(self._ipopt.stats().get("iter_count", 0)),
-                         raw, dt)
+        sol = QpSolution(
+            status, z[: nv + 2], None, int(self._ipopt.stats().get("iter_count", 0)), raw, dt
+        )
         self.diagnostics.solves += 1
         return sol, None, None
-

@@ -139,8 +139,12 @@ class PredictionModel:
             "F_jac",
             [x, u, d],
             # dense outputs: zero-copy buffers (Function.buffer) expect every entry
-            [ca.densify(xk), ca.densify(ca.jacobian(xk, x)), ca.densify(ca.jacobian(xk, u)),
-             ca.densify(ca.jacobian(xk, d))],
+            [
+                ca.densify(xk),
+                ca.densify(ca.jacobian(xk, x)),
+                ca.densify(ca.jacobian(xk, u)),
+                ca.densify(ca.jacobian(xk, d)),
+            ],
             ["x", "u", "d"],
             ["xf", "A", "B", "Bd"],
         )
@@ -150,7 +154,10 @@ class PredictionModel:
         jac2 = [ca.jacobian(x2, x), ca.jacobian(x2, ua), ca.jacobian(x2, u), ca.jacobian(x2, d)]
         self.F2 = ca.Function("F2", [x, ua, u, d], [x2], ["x", "u_prev", "u", "d"], ["xf"])
         self.F2_jac_sparse = ca.Function(
-            "F2_jac_sparse", [x, ua, u, d], [x2, *jac2], ["x", "u_prev", "u", "d"],
+            "F2_jac_sparse",
+            [x, ua, u, d],
+            [x2, *jac2],
+            ["x", "u_prev", "u", "d"],
             ["xf", "A", "Ba", "Bb", "Bd"],
         )
         ks = k_star_sym(params, x[2], x[3])
@@ -187,10 +194,12 @@ class PredictionModel:
             p1n = self._lag_step(p1, u[0] + d[1], dt)
             p2n = self._lag_step(p2, u[1] + d[2], dt)
         else:
-            p1n = self._lag_step(self._lag_step(p1, u_prev[0] + d[1], f * dt), u[0] + d[1],
-                                 (1 - f) * dt)
-            p2n = self._lag_step(self._lag_step(p2, u_prev[1] + d[2], f * dt), u[1] + d[2],
-                                 (1 - f) * dt)
+            p1n = self._lag_step(
+                self._lag_step(p1, u_prev[0] + d[1], f * dt), u[0] + d[1], (1 - f) * dt
+            )
+            p2n = self._lag_step(
+                self._lag_step(p2, u_prev[1] + d[2], f * dt), u[1] + d[2], (1 - f) * dt
+            )
         K = k_star_sym(p, 0.5 * (p1 + p1n), 0.5 * (p2 + p2n))
         # the equilibrium angle under the offset torque; K is kept away from 0 only here
         k_safe = ca.if_else(ca.fabs(K) > 1e-6, K, 1e-6)
@@ -252,6 +261,7 @@ def bind_buffers(fun: ca.Function, ins: list[Array], outs: list[Array]) -> Any:
     for i, a in enumerate(outs):
         flat = a.reshape(-1, order="F")
         buf.set_res(i, memoryview(flat))  # type: ignore[call-arg, arg-type]
+
     # keep the buffer object alive with the callable
     def run() -> None:
         evaluate()

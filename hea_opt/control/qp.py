@@ -183,8 +183,13 @@ def _sensitivity_exprs(
         G_k.append(ca.mtimes(g.T, S[2:4, :]))
         y_k.append(model.k_star(xl) + ca.dot(g, s0[2:4]))
     ins = [xm, d, ubuf, Xlin, Ulin]
-    outs = [x0, ca.vertcat(*S_rows), ca.vertcat(*s_rows), ca.vertcat(*G_th, *G_k),
-            ca.vertcat(*y_th, *y_k)]
+    outs = [
+        x0,
+        ca.vertcat(*S_rows),
+        ca.vertcat(*s_rows),
+        ca.vertcat(*G_th, *G_k),
+        ca.vertcat(*y_th, *y_k),
+    ]
     return ins, outs
 
 
@@ -320,16 +325,27 @@ class CondensedQp:
         self.qp_fun = compile_function(self.qp_sym, jit)
         D = model.delay_steps + 1
         self._in = [
-            np.zeros(NX), np.zeros(ND), np.zeros((NU, D), order="F"),
-            np.zeros((NX, n + 1), order="F"), np.zeros((NU, n), order="F"),
-            np.zeros((2, n), order="F"), np.zeros((NU, n), order="F"), np.zeros(NU),
+            np.zeros(NX),
+            np.zeros(ND),
+            np.zeros((NU, D), order="F"),
+            np.zeros((NX, n + 1), order="F"),
+            np.zeros((NU, n), order="F"),
+            np.zeros((2, n), order="F"),
+            np.zeros((NU, n), order="F"),
+            np.zeros(NU),
             np.zeros(N_WEIGHTS),
         ]
         self._out = [
-            np.zeros(NX), np.zeros((NX * n, nv), order="F"), np.zeros(NX * n),
-            np.zeros((2 * n, nv), order="F"), np.zeros(2 * n),
-            np.zeros(self.P_pattern.nnz), np.zeros(nz), np.zeros(self.A_pattern.nnz),
-            np.zeros(m), np.zeros(m),
+            np.zeros(NX),
+            np.zeros((NX * n, nv), order="F"),
+            np.zeros(NX * n),
+            np.zeros((2 * n, nv), order="F"),
+            np.zeros(2 * n),
+            np.zeros(self.P_pattern.nnz),
+            np.zeros(nz),
+            np.zeros(self.A_pattern.nnz),
+            np.zeros(m),
+            np.zeros(m),
         ]
         self._eval = bind_buffers(self.qp_fun, self._in, self._out)
 
@@ -366,8 +382,11 @@ class CondensedQp:
         e = y0 - ca.vertcat(yref[0, :].T, yref[1, :].T)
         Hvv = ca.mtimes(G.T, WG) + scale * (w_rate * ca.DM(self._DtD) + w_ff * ca.DM(self._EtE))
         uff_flat = ca.vec(uff) / U_SCALE
-        qv = (ca.mtimes(WG.T, e) - scale * w_rate * ca.mtimes(ca.DM(self._Dt0), uprev / U_SCALE)
-              - scale * w_ff * ca.mtimes(ca.DM(self._Et), uff_flat))
+        qv = (
+            ca.mtimes(WG.T, e)
+            - scale * w_rate * ca.mtimes(ca.DM(self._Dt0), uprev / U_SCALE)
+            - scale * w_ff * ca.mtimes(ca.DM(self._Et), uff_flat)
+        )
         H = ca.SX.zeros(nz, nz)
         H[:nv, :nv] = Hvv
         H[nv, nv] = scale * eps
@@ -404,8 +423,18 @@ class CondensedQp:
                     out.append(M[int(row), col])
             return ca.vertcat(*out)
 
-        outs = [x0, S, s0, G, y0, values(H, self.P_pattern), q, values(A, self.A_pattern),
-                ca.vertcat(*lo), ca.vertcat(*hi)]
+        outs = [
+            x0,
+            S,
+            s0,
+            G,
+            y0,
+            values(H, self.P_pattern),
+            q,
+            values(A, self.A_pattern),
+            ca.vertcat(*lo),
+            ca.vertcat(*hi),
+        ]
         return ca.Function(
             f"hea_mpc_qp_{n}_" + "_".join(str(b) for b in self.blocks),
             [xm, d, ubuf, Xlin, Ulin, yref, uff, uprev, w],
@@ -417,9 +446,23 @@ class CondensedQp:
     def weight_vector(self, w: QpWeights) -> Array:
         """The weights and limits as the QP Function's ``w`` input (cached per object)."""
         if self._wcache is None or self._wcache[0] is not w:
-            vec = np.array([w.w_angle, w.w_stiffness, w.w_rate, w.w_ff, w.soft_penalty,
-                            w.soft_quadratic, w.angle_min, w.angle_max, w.k_floor, w.p_min,
-                            w.p_max, w.slew], dtype=float)
+            vec = np.array(
+                [
+                    w.w_angle,
+                    w.w_stiffness,
+                    w.w_rate,
+                    w.w_ff,
+                    w.soft_penalty,
+                    w.soft_quadratic,
+                    w.angle_min,
+                    w.angle_max,
+                    w.k_floor,
+                    w.p_min,
+                    w.p_max,
+                    w.slew,
+                ],
+                dtype=float,
+            )
             self._wcache = (w, vec)
         return self._wcache[1]
 

@@ -49,10 +49,13 @@ def plant_setup(params: JointParams) -> tuple[JointParams, Any]:
     """The plant's parameters (10 % off) and its config (hysteresis, 30 ms, 80 ms)."""
     from hea_opt.sim import PlantConfig
 
-    plant_params = params.with_(k1=params.k1 * (1 + ERROR), k2=params.k2 * (1 + ERROR),
-                                a=params.a * (1 + ERROR))
-    cfg = PlantConfig().with_hysteresis(True).with_regulator(
-        dead_time=DEAD_TIME, tau=LAG, tau_per_pa=0.0
+    plant_params = params.with_(
+        k1=params.k1 * (1 + ERROR), k2=params.k2 * (1 + ERROR), a=params.a * (1 + ERROR)
+    )
+    cfg = (
+        PlantConfig()
+        .with_hysteresis(True)
+        .with_regulator(dead_time=DEAD_TIME, tau=LAG, tau_per_pa=0.0)
     )
     return plant_params, cfg
 
@@ -80,8 +83,9 @@ def make(name: str, params: JointParams, **options: Any) -> Controller:
 
     if name == "feedforward":
         return FeedforwardController(params)
-    return make_controller(name, params, rate_hz=RATE_HZ, horizon=HORIZON,
-                           model=controller_model(), **options)
+    return make_controller(
+        name, params, rate_hz=RATE_HZ, horizon=HORIZON, model=controller_model(), **options
+    )
 
 
 def metrics(res: Any, params: JointParams, outputs: list[Any] | None = None) -> dict[str, Any]:

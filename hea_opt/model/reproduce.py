@@ -123,9 +123,12 @@ def table2(r: float) -> list[Check]:
             bound = table2_rounding_bound(push, r)
             note = ""
             if diff > bound:
-                note = (f"off by {diff:.4f}, more than rounding ({bound:.4f}) but within the "
-                        f"paper's SD ({k_sd})" if diff <= bound + k_sd else
-                        f"off by {diff:.4f}: beyond rounding and the paper's SD")
+                note = (
+                    f"off by {diff:.4f}, more than rounding ({bound:.4f}) but within the "
+                    f"paper's SD ({k_sd})"
+                    if diff <= bound + k_sd
+                    else f"off by {diff:.4f}: beyond rounding and the paper's SD"
+                )
             out.append(
                 Check(
                     f"Table II K={k_cmd:g}, push {push:g} deg: eq (7) from F' = {force} N",

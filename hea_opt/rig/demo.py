@@ -26,14 +26,16 @@ def demo_part(out: Path) -> None:
     t = np.linspace(0.0, 3.0, 31)
     ref = Trajectory(t, np.radians(30.0 * np.sin(2.0 * t)), np.where(t < 1.5, 0.3, 0.15))
     with SimDriver(p) as sim:
-        res = run_closed_loop(sim, FeedforwardController(p), ref, rate_hz=100.0,
-                              log_path=out / "rig_run_sim.csv")
+        res = run_closed_loop(
+            sim, FeedforwardController(p), ref, rate_hz=100.0, log_path=out / "rig_run_sim.csv"
+        )
     plot_run(res).savefig(out / "rig_run.png", dpi=110)
     safety = SafetyConfig.from_params(p, safe_state="hold")
     with Emulator(p, port=0) as emu, UdpDriver("127.0.0.1", emu.port, p, safety=safety) as udp:
-        res_udp = run_closed_loop(udp, FeedforwardController(p), ref, rate_hz=100.0,
-                                  duration=1.0)
+        res_udp = run_closed_loop(udp, FeedforwardController(p), ref, rate_hz=100.0, duration=1.0)
     a, b = res.summary(), res_udp.summary()
-    print(f"rig: sim {a['cycles']} cycles, angle rms {a['angle_rms_deg']:.2f} deg; "
-          f"udp emulator {b['cycles']} cycles, overruns {b['overruns']}, "
-          f"jitter p99 {b['jitter_ms_p99']:.3f} ms -> {out / 'rig_run.png'}")
+    print(
+        f"rig: sim {a['cycles']} cycles, angle rms {a['angle_rms_deg']:.2f} deg; "
+        f"udp emulator {b['cycles']} cycles, overruns {b['overruns']}, "
+        f"jitter p99 {b['jitter_ms_p99']:.3f} ms -> {out / 'rig_run.png'}"
+    )

@@ -326,8 +326,13 @@ class Driver(ABC):
             except ValueError:
                 name = f"code {st.fault}"
             # The rig took its own safe state when it latched: nothing to send.
-            self._latch(RigFault(f"{self.kind}: rig reports a latched fault: {name}",
-                                 self._states(), code=st.fault))
+            self._latch(
+                RigFault(
+                    f"{self.kind}: rig reports a latched fault: {name}",
+                    self._states(),
+                    code=st.fault,
+                )
+            )
         if st.flags & Flags.SENSOR_FAULT:
             self._trip(RigFault(f"{self.kind}: rig reports a sensor fault", self._states(), code=4))
         return st
@@ -368,8 +373,10 @@ class Driver(ABC):
         if self._applied is None:
             st = self.last_state
             start = (c.p_min, c.p_min) if st is None else (st.p1, st.p2)
-            self._applied = (min(max(start[0], c.p_min), c.p_max),
-                             min(max(start[1], c.p_min), c.p_max))
+            self._applied = (
+                min(max(start[0], c.p_min), c.p_max),
+                min(max(start[1], c.p_min), c.p_max),
+            )
         self._ramping = True
         step = c.ramp_rate * c.ramp_step
         t = self.clock.now()

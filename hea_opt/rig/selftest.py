@@ -84,9 +84,14 @@ def run_selftest(
         # 2. sensors at rest
         ok = all(math.isfinite(v) for v in (st.angle, st.p1, st.p2))
         rest = ok and max(abs(st.p1), abs(st.p2)) < tolerance_kpa * 1e3
-        add(Check("sensors", ok and rest,
-                  f"angle {math.degrees(st.angle):.2f} deg, p1 {st.p1 / 1e3:.1f} kPa, "
-                  f"p2 {st.p2 / 1e3:.1f} kPa, f1 {st.f1:.2f} N, f2 {st.f2:.2f} N"))
+        add(
+            Check(
+                "sensors",
+                ok and rest,
+                f"angle {math.degrees(st.angle):.2f} deg, p1 {st.p1 / 1e3:.1f} kPa, "
+                f"p2 {st.p2 / 1e3:.1f} kPa, f1 {st.f1:.2f} N, f2 {st.f2:.2f} N",
+            )
+        )
         # 3. low pressure: both actuators follow a small command
         try:
             driver.activate()
@@ -100,9 +105,14 @@ def run_selftest(
                 driver.write(PressureCommand(p, p))
             st = driver.read()
             err = max(abs(st.p1 - p), abs(st.p2 - p)) / 1e3
-            add(Check("pressure", err < tolerance_kpa,
-                      f"commanded {pressure_kpa:.0f} kPa, measured {st.p1 / 1e3:.1f} / "
-                      f"{st.p2 / 1e3:.1f} kPa after {settle:.1f} s"))
+            add(
+                Check(
+                    "pressure",
+                    err < tolerance_kpa,
+                    f"commanded {pressure_kpa:.0f} kPa, measured {st.p1 / 1e3:.1f} / "
+                    f"{st.p2 / 1e3:.1f} kPa after {settle:.1f} s",
+                )
+            )
         except HeaOptError as exc:
             add(Check("pressure", False, str(exc)))
         # 4. watchdog: go quiet, the rig must trip and latch; reset clears it
@@ -140,8 +150,7 @@ def run_selftest(
             _wait(driver, settle)
             st = driver.read()
             top = max(st.p1, st.p2) / 1e3
-            add(Check("vent", top < tolerance_kpa,
-                      f"{top:.1f} kPa {settle:.1f} s after venting"))
+            add(Check("vent", top < tolerance_kpa, f"{top:.1f} kPa {settle:.1f} s after venting"))
         except HeaOptError as exc:
             add(Check("vent", False, str(exc)))
     finally:

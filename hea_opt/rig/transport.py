@@ -36,8 +36,9 @@ class UdpTransport:
         self.foreign = 0
 
     def open(self) -> None:
-        infos = socket.getaddrinfo(self.address[0], self.address[1], socket.AF_INET,
-                                   socket.SOCK_DGRAM)
+        infos = socket.getaddrinfo(
+            self.address[0], self.address[1], socket.AF_INET, socket.SOCK_DGRAM
+        )
         self.address = (str(infos[0][4][0]), int(infos[0][4][1]))
         s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         s.bind(self.local)

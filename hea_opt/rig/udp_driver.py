@@ -99,8 +99,15 @@ class UdpDriver(Driver):
         self.rig_p_max_kpa = math.nan
         #: how long the last unanswered command was waited for [s] (>= safety.timeout)
         self.last_timeout_wait = math.nan
-        self.stats = {"sent": 0, "received": 0, "invalid": 0, "old_replies": 0,
-                      "retransmits": 0, "timeouts": 0, "resyncs": 0}
+        self.stats = {
+            "sent": 0,
+            "received": 0,
+            "invalid": 0,
+            "old_replies": 0,
+            "retransmits": 0,
+            "timeouts": 0,
+            "resyncs": 0,
+        }
 
     @classmethod
     def from_url(cls, url: str, params: JointParams | None = None, **kw: object) -> UdpDriver:
@@ -178,8 +185,11 @@ class UdpDriver(Driver):
             if math.isnan(self.rig_p_max_kpa):
                 self.rig_p_max_kpa = st.p_max_kpa
                 if st.p_max_kpa * 1e3 < self.safety.p_max:
-                    log.warning("the rig's ceiling %.1f kPa is below the host's %.1f kPa",
-                                st.p_max_kpa, self.safety.p_max / 1e3)
+                    log.warning(
+                        "the rig's ceiling %.1f kPa is below the host's %.1f kPa",
+                        st.p_max_kpa,
+                        self.safety.p_max / 1e3,
+                    )
             return JointState(
                 t=st.t_rig,
                 angle=st.angle,

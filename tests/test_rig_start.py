@@ -63,5 +63,5 @@ def test_run_records_send_times_on_the_schedule_with_a_fake_clock() -> None:
             drv, FeedforwardController(PAPER), ref, rate_hz=50.0, duration=0.2, clock=clock
         )
     assert res.t_sent is not None
-    # simulated time does not move while the loop computes: sent exactly on schedule
-    np.testing.assert_allclose(res.t_sent, np.arange(10) / 50.0, atol=1e-12)
+    # simulated time does not move while the loop computes: filtered exactly on schedule
+    np.testing.assert_allclose(res.t_sent - res.t_sent[0], np.arange(10) / 50.0, atol=1e-12)

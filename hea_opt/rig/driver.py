@@ -84,6 +84,8 @@ class Driver(ABC):
         #: Other faults, and any latch after arming, raise and need reset().
         self.clear_stale_watchdog = True
         self._armed = False
+        #: the driver clock's time [s] at which the safety filter took the last command
+        self.last_write_time = math.nan
 
     # -- hooks ----------------------------------------------------------------
     @abstractmethod
@@ -154,7 +156,9 @@ class Driver(ABC):
     def write(self, cmd: PressureCommand) -> tuple[float, float]:
         """Filter and send a pressure command [Pa]; returns what was sent [Pa]."""
         self._require(DriverState.ACTIVE)
-        p1, p2 = self._filter.apply(cmd, self.clock.now())
+        now = self.clock.now()
+        p1, p2 = self._filter.apply(cmd, now)
+        self.last_write_time = now
         self._send(Mode.RUN, p1, p2)
         self._applied = (p1, p2)
         return p1, p2

@@ -43,9 +43,9 @@ class RunResult:
     """What a closed-loop run did. Arrays are SI (rad, Pa, s), one entry per cycle.
 
     ``status`` holds each cycle's controller status; ``jitter`` the wake-up lateness
-    of each cycle [s]; ``t_sent`` the loop clock's time right after each command was
-    written, relative to the run's start [s] (the slew limit acts on these times, the
-    log's ``t_s`` is the schedule); ``outcome`` is ``complete``, ``fault``, ``controller-fault``
+    of each cycle [s]; ``t_sent`` the driver clock's time [s] at which its safety
+    filter took each command (the slew limit acts on these times; the log's ``t_s``
+    is the schedule); ``outcome`` is ``complete``, ``fault``, ``controller-fault``
     or ``interrupted``; ``error`` the one-line reason when not complete.
     """
 
@@ -204,7 +204,7 @@ def run_closed_loop(
                 out = controller.step(state, window)
                 solve = time.perf_counter() - ts
                 sent = driver.write(PressureCommand(out.p1, out.p2))
-                rec.t_sent.append(clk.now() - t0)
+                rec.t_sent.append(driver.last_write_time)
                 row = (
                     k * period,
                     math.degrees(float(window.angle[0])),

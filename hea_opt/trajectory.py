@@ -9,8 +9,6 @@ from __future__ import annotations
 
 import csv
 import math
-import os
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -18,6 +16,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from hea_opt.errors import InvalidInputError
+from hea_opt.fileio import write_csv_columns
 from hea_opt.validation import finite_array
 
 Array = NDArray[np.float64]
@@ -101,19 +100,7 @@ class Trajectory:
         if self.torque is not None:
             cols.append("torque_nm")
             data.append(self.torque)
-        target = Path(path)
-        fd, tmp = tempfile.mkstemp(dir=target.parent or ".", prefix=f".{target.name}.")
-        try:
-            with os.fdopen(fd, "w", newline="") as fh:
-                w = csv.writer(fh)
-                w.writerow(cols)
-                for row in zip(*data, strict=True):
-                    w.writerow([f"{v:.9g}" for v in row])
-            os.replace(tmp, target)
-        except BaseException:
-            if os.path.exists(tmp):
-                os.unlink(tmp)
-            raise
+        write_csv_columns(path, cols, data)
 
     @classmethod
     def from_csv(cls, path: str | Path) -> Trajectory:

@@ -6,9 +6,7 @@ import argparse
 import csv
 import importlib
 import math
-import os
 import sys
-import tempfile
 from pathlib import Path
 from typing import Any
 
@@ -21,6 +19,7 @@ from hea_opt.cli.common import (
     params_from_args,
     print_json,
 )
+from hea_opt.fileio import atomic_write, save_figure
 from hea_opt.model.params import PRESET_DOCS, PRESETS, JointParams, resolve_params
 
 EXIT_INFEASIBLE = 3
@@ -118,27 +117,6 @@ def cmd_solve(args: argparse.Namespace) -> int:
 
 
 # envelope -------------------------------------------------------------------
-def _write_atomic(path: Path, write: Any) -> None:
-    """Write through a temporary file renamed into place: never a partial file."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
-    os.close(fd)
-    try:
-        write(Path(tmp))
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-
-
-def save_figure(fig: Any, path: str | Path) -> None:
-    """Save a Figure atomically; the format follows the file's suffix."""
-    p = Path(path)
-    fmt = p.suffix.lstrip(".") or "png"
-    _write_atomic(p, lambda tmp: fig.savefig(tmp, format=fmt, dpi=130))
-
-
 def cmd_envelope(args: argparse.Namespace) -> int:
     from hea_opt.model.envelope import envelope, workspace_map
 
@@ -165,7 +143,7 @@ def cmd_envelope(args: argparse.Namespace) -> int:
                         ]
                     )
 
-        _write_atomic(Path(args.csv), write_csv)
+        atomic_write(Path(args.csv), write_csv)
     if args.plot:
         from hea_opt.plotting.model import plot_envelope
 

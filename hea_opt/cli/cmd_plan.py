@@ -8,6 +8,7 @@ from pathlib import Path
 
 from hea_opt.cli.common import add_params_option, number, params_from_args, print_json
 from hea_opt.errors import InvalidInputError
+from hea_opt.fileio import save_figure
 from hea_opt.sim.config import PlantConfig
 
 EXIT_OK = 0
@@ -135,7 +136,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
         from hea_opt.plotting.planner import plot_plan
 
         fig = plot_plan(result)
-        fig.savefig(args.plot, dpi=120)
+        save_figure(fig, args.plot, dpi=120)
         summary["plot"] = str(args.plot)
     if args.json:
         print_json(summary)

@@ -12,6 +12,7 @@ from typing import Any
 
 from hea_opt.cli.common import add_params_option, number, params_from_args, print_json
 from hea_opt.errors import InvalidInputError
+from hea_opt.fileio import save_figure
 
 EXIT_RIG = 4
 
@@ -236,7 +237,7 @@ def _outputs(args: argparse.Namespace, result: Any) -> None:
     if args.plot is not None and result.cycles:
         from hea_opt.plotting.run import plot_run
 
-        plot_run(result).savefig(args.plot, dpi=110)
+        save_figure(plot_run(result), args.plot, dpi=110)
     summary = result.summary()
     if args.log is not None:
         summary["log"] = str(args.log)

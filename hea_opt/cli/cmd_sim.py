@@ -15,6 +15,7 @@ from typing import Any
 
 from hea_opt.cli.common import add_params_option, number, number_list, params_from_args, print_json
 from hea_opt.errors import InvalidInputError
+from hea_opt.fileio import save_figure, write_text
 from hea_opt.model.params import JointParams, read_toml, resolve_params
 
 
@@ -119,7 +120,7 @@ def _plant_setup(args: argparse.Namespace, planner: JointParams) -> tuple[JointP
 
 def _save(fig: Any, path: str) -> None:
     try:
-        fig.savefig(path, dpi=120)
+        save_figure(fig, path, dpi=120)
     except (OSError, ValueError) as exc:
         raise InvalidInputError("plot", f"cannot write {path}: {exc}") from None
 
@@ -284,7 +285,7 @@ def _base(spec: str | None) -> tuple[JointParams, Any]:
 def _write_out(path: str, text: str) -> None:
     _writable("out", path)
     try:
-        Path(path).write_text(text)
+        write_text(path, text)
     except OSError as exc:
         raise InvalidInputError("out", f"cannot write {path}: {exc}") from None
 

@@ -1,4 +1,4 @@
-"""The controllers' part of ``hea-opt demo``: MPC against feedforward on the simulated joint."""
+"""MPC against feedforward on the simulated joint (hysteresis, 10 % model error)."""
 
 from __future__ import annotations
 
@@ -10,6 +10,7 @@ def demo_part(out: Path) -> None:
     feedforward and the LTV-MPC on a planner trajectory; prints both RMS errors and
     writes ``control_mpc_vs_feedforward.png``."""
     from hea_opt.control.scenario import reference, run_one
+    from hea_opt.fileio import save_figure
     from hea_opt.model.params import get_preset
     from hea_opt.plotting.mpc import plot_mpc_comparison
 
@@ -31,5 +32,5 @@ def demo_part(out: Path) -> None:
         runs, params.p_min, params.p_max, title="MPC vs feedforward: hysteresis, 10 % model error"
     )
     path = out / "control_mpc_vs_feedforward.png"
-    fig.savefig(path, dpi=110)
+    save_figure(fig, path, dpi=110)
     print(f"    wrote {path}")

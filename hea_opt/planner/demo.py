@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from hea_opt.fileio import save_figure
 from hea_opt.model.params import PRESETS
 from hea_opt.planner.config import PlanConfig
 from hea_opt.planner.core import plan
@@ -33,7 +34,7 @@ def demo_part(out: Path) -> None:
         csv_path = out / f"plan_{objective}.csv"
         r.trajectory.to_csv(csv_path)
         png = out / f"plan_{objective}.png"
-        plot_plan(r).savefig(png, dpi=110)
+        save_figure(plot_plan(r), png, dpi=110)
         s = r.summary()
         print(
             f"    {objective:>6}: {'feasible' if r.feasible else 'moved/missed'}, peak "

@@ -1,4 +1,4 @@
-"""The rig area's part of ``hea-opt demo``: a closed loop on SimDriver, then over UDP."""
+"""The rig stack: a closed loop on SimDriver, then over UDP against the rig emulator."""
 
 from __future__ import annotations
 
@@ -11,6 +11,7 @@ def demo_part(out: Path) -> None:
     """A 3 s feedforward run on the simulated joint (simulated time), then 1 s over loopback
     UDP against an in-process emulator; prints one line, writes ``rig_run.png``."""
     from hea_opt.control.base import FeedforwardController
+    from hea_opt.fileio import save_figure
     from hea_opt.model.params import PRESETS
     from hea_opt.plotting.run import plot_run
     from hea_opt.rig.emulator import Emulator
@@ -25,11 +26,13 @@ def demo_part(out: Path) -> None:
     p = PRESETS["paper"]
     t = np.linspace(0.0, 3.0, 31)
     ref = Trajectory(t, np.radians(30.0 * np.sin(2.0 * t)), np.where(t < 1.5, 0.3, 0.15))
-    with SimDriver(p) as sim:
+    from hea_opt.cli.cmd_run import start_pressures
+
+    with SimDriver(p, initial_pressures=start_pressures(p, ref)) as sim:
         res = run_closed_loop(
             sim, FeedforwardController(p), ref, rate_hz=100.0, log_path=out / "rig_run_sim.csv"
         )
-    plot_run(res).savefig(out / "rig_run.png", dpi=110)
+    save_figure(plot_run(res), out / "rig_run.png", dpi=110)
     safety = SafetyConfig.from_params(p, safe_state="hold")
     with Emulator(p, port=0) as emu, UdpDriver("127.0.0.1", emu.port, p, safety=safety) as udp:
         res_udp = run_closed_loop(udp, FeedforwardController(p), ref, rate_hz=100.0, duration=1.0)

@@ -1,9 +1,10 @@
-"""The simulator's part of ``hea-opt demo``: a push test and a step test at 0.1 Nm/rad."""
+"""The simulated joint: the paper's push test (Table II) and step test (Fig. 7) at 0.1 Nm/rad."""
 
 from __future__ import annotations
 
 from pathlib import Path
 
+from hea_opt.fileio import save_figure
 from hea_opt.sim.experiments import push_test, step_test
 
 
@@ -28,5 +29,5 @@ def demo_part(out: Path) -> None:
         ("sim_step_test.png", plot_step_test([off, on])),
     ):
         path = out / name
-        fig.savefig(path, dpi=120)
+        save_figure(fig, path, dpi=120)
         print(f"    wrote {path}")

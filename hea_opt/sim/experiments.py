@@ -16,6 +16,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from hea_opt.errors import InvalidInputError
+from hea_opt.fileio import write_csv_columns
 from hea_opt.model.equilibrium import inverse_pressures
 from hea_opt.model.params import DEFAULT_PRESET, PRESETS, JointParams
 from hea_opt.sim.config import PlantConfig
@@ -326,9 +327,6 @@ class SimulationResult:
 
     def to_csv(self, path: str) -> None:
         """Write the run as CSV (degrees, kPa, N), atomically."""
-        import csv
-        import os
-        import tempfile
         from pathlib import Path
 
         target = Path(path)
@@ -343,18 +341,7 @@ class SimulationResult:
             self.f1,
             self.f2,
         ]
-        fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.")
-        try:
-            with os.fdopen(fd, "w", newline="") as fh:
-                w = csv.writer(fh)
-                w.writerow(self.COLUMNS)
-                for row in zip(*data, strict=True):
-                    w.writerow([f"{v:.9g}" for v in row])
-            os.replace(tmp, target)
-        except BaseException:
-            if os.path.exists(tmp):
-                os.unlink(tmp)
-            raise
+        write_csv_columns(target, list(self.COLUMNS), data)
 
 
 def simulate(

@@ -7,8 +7,6 @@ object everything is SI (rad, Pa) with time along the last axis.
 
 from __future__ import annotations
 
-import csv
-import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -16,7 +14,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from hea_opt.errors import InvalidInputError
-from hea_opt.fileio import write_csv_columns
+from hea_opt.fileio import read_numeric_csv, write_csv_columns
 from hea_opt.validation import finite_array
 
 Array = NDArray[np.float64]
@@ -105,56 +103,14 @@ class Trajectory:
     @classmethod
     def from_csv(cls, path: str | Path) -> Trajectory:
         """Read the CSV format above; a malformed row is refused naming its line number."""
-        p = Path(path)
-        try:
-            fh = p.open(newline="")
-        except OSError as exc:
-            raise InvalidInputError("reference", f"cannot read {p}: {exc}") from exc
-        with fh:
-            reader = csv.reader(fh)
-            try:
-                header = [h.strip() for h in next(reader)]
-            except StopIteration:
-                raise InvalidInputError("reference", f"{p}: empty file") from None
-            for col in REQUIRED_COLUMNS:
-                if col not in header:
-                    raise InvalidInputError("reference", f"{p}: missing column {col!r}")
-            for col in header:
-                if col not in REQUIRED_COLUMNS + OPTIONAL_COLUMNS:
-                    raise InvalidInputError("reference", f"{p}: unknown column {col!r}")
-            if ("p1_kpa" in header) != ("p2_kpa" in header):
-                raise InvalidInputError("reference", f"{p}: p1_kpa and p2_kpa come together")
-            if len(set(header)) != len(header):
-                raise InvalidInputError("reference", f"{p}: a column appears twice")
-            idx = {c: header.index(c) for c in header}
-            rows: dict[str, list[float]] = {c: [] for c in header}
-            for lineno, row in enumerate(reader, start=2):
-                if not row or all(not c.strip() for c in row):
-                    continue
-                if len(row) != len(header):
-                    raise InvalidInputError(
-                        "reference",
-                        f"{p} line {lineno}: expected {len(header)} fields, got {len(row)}",
-                    )
-                for c in header:
-                    raw = row[idx[c]].strip()
-                    try:
-                        v = float(raw)
-                    except ValueError:
-                        raise InvalidInputError(
-                            "reference", f"{p} line {lineno}: {c} is not a number: {raw!r}"
-                        ) from None
-                    if not math.isfinite(v):
-                        raise InvalidInputError(
-                            "reference", f"{p} line {lineno}: {c} must be finite, got {raw!r}"
-                        )
-                    rows[c].append(v)
-        if not rows["t_s"]:
-            raise InvalidInputError("reference", f"{p}: no data rows")
-        t = np.array(rows["t_s"])
-        if np.any(np.diff(t) <= 0):
-            bad = int(np.argmax(np.diff(t) <= 0)) + 3
-            raise InvalidInputError("reference", f"{p} line {bad}: t_s must be strictly increasing")
+        table = read_numeric_csv(path, "reference", REQUIRED_COLUMNS, OPTIONAL_COLUMNS)
+        if ("p1_kpa" in table.header) != ("p2_kpa" in table.header):
+            raise InvalidInputError(
+                "reference", f"{table.path} line 1: p1_kpa and p2_kpa come together"
+            )
+        table.require_increasing("t_s", "reference")
+        rows = table.columns
+        t = rows["t_s"]
         has_p = "p1_kpa" in rows and "p2_kpa" in rows
         return cls(
             t=t,

@@ -6,8 +6,6 @@ waypoint a row, time strictly increasing). Inside the objects everything is SI.
 
 from __future__ import annotations
 
-import csv
-import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -16,6 +14,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from hea_opt.errors import InvalidInputError
+from hea_opt.fileio import read_numeric_csv, write_csv_columns
 from hea_opt.validation import finite_array, finite_scalar
 
 Array = NDArray[np.float64]
@@ -93,86 +92,29 @@ class Waypoints:
         )
 
     def to_csv(self, path: str | Path) -> None:
-        """Write the waypoint CSV (not atomic: it is an input file, written by examples)."""
+        """Write the waypoint CSV (the format :func:`read_waypoints` reads), atomically."""
         cols = list(WAYPOINT_COLUMNS)
         data = [self.t, np.degrees(self.angle), self.stiffness]
         if self.torque is not None:
             cols.append("torque_nm")
             data.append(self.torque)
-        with Path(path).open("w", newline="") as fh:
-            w = csv.writer(fh)
-            w.writerow(cols)
-            for row in zip(*data, strict=True):
-                w.writerow([f"{v:.9g}" for v in row])
+        write_csv_columns(path, cols, data)
 
 
 def read_waypoints(path: str | Path) -> Waypoints:
     """Read the waypoint CSV; a malformed row is refused naming its line number."""
-    p = Path(path)
-    try:
-        fh = p.open(newline="")
-    except OSError as exc:
-        raise InvalidInputError("waypoints", f"cannot read {p}: {exc}") from exc
-    with fh:
-        reader = csv.reader(fh)
-        try:
-            header = [h.strip() for h in next(reader)]
-        except StopIteration:
-            raise InvalidInputError("waypoints", f"{p}: empty file") from None
-        except csv.Error as exc:
-            raise InvalidInputError("waypoints", f"{p} line 1: {exc}") from None
-        for col in WAYPOINT_COLUMNS:
-            if col not in header:
-                raise InvalidInputError("waypoints", f"{p} line 1: missing column {col!r}")
-        for col in header:
-            if col not in WAYPOINT_COLUMNS + WAYPOINT_OPTIONAL:
-                raise InvalidInputError("waypoints", f"{p} line 1: unknown column {col!r}")
-        if len(set(header)) != len(header):
-            raise InvalidInputError("waypoints", f"{p} line 1: repeated column")
-        rows: dict[str, list[float]] = {c: [] for c in header}
-        lines: list[int] = []
-        try:
-            for lineno, row in enumerate(reader, start=2):
-                if not row or all(not c.strip() for c in row):
-                    continue
-                if len(row) != len(header):
-                    raise InvalidInputError(
-                        "waypoints",
-                        f"{p} line {lineno}: expected {len(header)} fields, got {len(row)}",
-                    )
-                for c, raw in zip(header, row, strict=True):
-                    s = raw.strip()
-                    try:
-                        v = float(s)
-                    except ValueError:
-                        raise InvalidInputError(
-                            "waypoints", f"{p} line {lineno}: {c} is not a number: {s!r}"
-                        ) from None
-                    if not math.isfinite(v):
-                        raise InvalidInputError(
-                            "waypoints", f"{p} line {lineno}: {c} must be finite, got {s!r}"
-                        )
-                    rows[c].append(v)
-                lines.append(lineno)
-        except csv.Error as exc:
-            raise InvalidInputError("waypoints", f"{p} line {reader.line_num}: {exc}") from None
-    if len(lines) < 2:
+    table = read_numeric_csv(path, "waypoints", WAYPOINT_COLUMNS, WAYPOINT_OPTIONAL)
+    if table.lines.size < 2:
         raise InvalidInputError(
-            "waypoints", f"{p}: need at least 2 waypoint rows, got {len(lines)}"
+            "waypoints", f"{table.path}: need at least 2 waypoint rows, got {table.lines.size}"
         )
-    t = np.array(rows["t_s"])
-    d = np.diff(t)
-    if np.any(d <= 0):
-        j = int(np.argmax(d <= 0)) + 1
-        raise InvalidInputError(
-            "waypoints", f"{p} line {lines[j]}: t_s must be strictly increasing"
-        )
-    k = np.array(rows["stiffness_nm_per_rad"])
+    table.require_increasing("t_s", "waypoints")
+    rows = table.columns
     return Waypoints(
-        t=t,
+        t=rows["t_s"],
         angle=np.radians(rows["angle_deg"]),
-        stiffness=k,
-        torque=np.array(rows["torque_nm"]) if "torque_nm" in rows else None,
+        stiffness=rows["stiffness_nm_per_rad"],
+        torque=rows.get("torque_nm"),
     )
 
 

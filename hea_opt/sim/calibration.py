@@ -15,7 +15,6 @@ A malformed row is refused naming its line number.
 
 from __future__ import annotations
 
-import csv
 import math
 import random
 from collections.abc import Sequence
@@ -26,6 +25,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from hea_opt.errors import InvalidInputError
+from hea_opt.fileio import read_numeric_csv, write_csv_columns
 from hea_opt.model.params import JointParams
 from hea_opt.sim.config import PlantConfig, SpringConfig, plant_toml
 from hea_opt.sim.forcelaw import ForceLaw
@@ -173,42 +173,14 @@ def _read_columns(
     path: str | Path, field: str, allowed: Sequence[Sequence[str]]
 ) -> dict[str, Array]:
     """Read a numeric CSV whose header is one of ``allowed`` (order free)."""
-    p = Path(path)
-    try:
-        fh = p.open(newline="")
-    except OSError as exc:
-        raise InvalidInputError(field, f"cannot read {p}: {exc}") from exc
-    with fh:
-        reader = csv.reader(fh)
-        try:
-            header = [h.strip() for h in next(reader)]
-        except StopIteration:
-            raise InvalidInputError(field, f"{p}: empty file") from None
-        match = next((cols for cols in allowed if sorted(cols) == sorted(header)), None)
-        if match is None:
-            wanted = " or ".join(",".join(c) for c in allowed)
-            raise InvalidInputError(field, f"{p}: header must be {wanted}, got {','.join(header)}")
-        out: dict[str, list[float]] = {c: [] for c in header}
-        for lineno, row in enumerate(reader, start=2):
-            if not row or all(not c.strip() for c in row):
-                continue
-            if len(row) != len(header):
-                raise InvalidInputError(
-                    field, f"{p} line {lineno}: expected {len(header)} fields, got {len(row)}"
-                )
-            for name, raw in zip(header, row, strict=True):
-                try:
-                    v = float(raw.strip())
-                except ValueError:
-                    raise InvalidInputError(
-                        field, f"{p} line {lineno}: {name} is not a number: {raw.strip()!r}"
-                    ) from None
-                if not math.isfinite(v):
-                    raise InvalidInputError(field, f"{p} line {lineno}: {name} must be finite")
-                out[name].append(v)
-    if not out[header[0]]:
-        raise InvalidInputError(field, f"{p}: no data rows")
-    return {k: np.array(v) for k, v in out.items()}
+    every = sorted({c for cols in allowed for c in cols})
+    table = read_numeric_csv(path, field, (), every)
+    if not any(sorted(cols) == sorted(table.header) for cols in allowed):
+        wanted = " or ".join(",".join(c) for c in allowed)
+        raise InvalidInputError(
+            field, f"{table.path}: header must be {wanted}, got {','.join(table.header)}"
+        )
+    return table.columns
 
 
 def read_spring_csv(path: str | Path) -> tuple[Array, Array]:
@@ -227,11 +199,8 @@ def read_elongation_csv(path: str | Path) -> tuple[Array, Array, Array]:
 
 
 def write_csv(path: str | Path, header: Sequence[str], columns: Sequence[Array]) -> None:
-    with Path(path).open("w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(header)
-        for row in zip(*columns, strict=True):
-            w.writerow([f"{v:.9g}" for v in row])
+    """Numeric columns as CSV, atomically (:func:`hea_opt.fileio.write_csv_columns`)."""
+    write_csv_columns(path, list(header), list(columns))
 
 
 # Synthetic data from the plant ----------------------------------------------------

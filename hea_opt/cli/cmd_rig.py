@@ -11,7 +11,13 @@ import sys
 from types import FrameType
 from typing import Any
 
-from hea_opt.cli.common import add_params_option, number, params_from_args, print_json
+from hea_opt.cli.common import (
+    add_params_option,
+    integer,
+    number,
+    params_from_args,
+    print_json,
+)
 from hea_opt.errors import InvalidInputError
 
 
@@ -49,19 +55,12 @@ def register(sub: Any) -> None:
     st.set_defaults(func=selftest)
 
 
-def _int(field: str, raw: str, lo: int, hi: int) -> int:
-    x = number(field, raw)
-    if x != int(x) or not lo <= x <= hi:
-        raise InvalidInputError(field, f"expected an integer in {lo}..{hi}, got {raw!r}")
-    return int(x)
-
-
 def emulator(args: argparse.Namespace) -> int:
     from hea_opt.model.params import PRESETS
     from hea_opt.rig.emulator import Emulator
     from hea_opt.sim import PlantConfig, load_plant_config
 
-    port = _int("port", args.port, 0, 65535)
+    port = integer("port", args.port, 0, 65535)
     rate = number("rate", args.rate)
     if not 50.0 <= rate <= 100_000.0:
         raise InvalidInputError("rate", f"must be in [50, 100000] Hz, got {args.rate!r}")
@@ -79,7 +78,7 @@ def emulator(args: argparse.Namespace) -> int:
         host=args.host,
         port=port,
         rate_hz=rate,
-        seed=_int("seed", args.seed, 0, 2**31 - 1),
+        seed=integer("seed", args.seed, 0, 2**31 - 1),
         ramp_rate_kpa_s=ramp,
     )
     try:
@@ -120,7 +119,7 @@ def selftest(args: argparse.Namespace) -> int:
         raise InvalidInputError(
             "pressure-kpa", f"must be in (0, 100] kPa, got {args.pressure_kpa!r}"
         )
-    wd = _int("watchdog-ms", args.watchdog_ms, 5, 1000)
+    wd = integer("watchdog-ms", args.watchdog_ms, 5, 1000)
     timeout = number("timeout-ms", args.timeout_ms)
     if timeout <= 0:
         raise InvalidInputError("timeout-ms", f"must be > 0, got {args.timeout_ms!r}")

@@ -10,7 +10,13 @@ from pathlib import Path
 from types import FrameType
 from typing import Any
 
-from hea_opt.cli.common import add_params_option, number, params_from_args, print_json
+from hea_opt.cli.common import (
+    add_params_option,
+    integer,
+    params_from_args,
+    positive,
+    print_json,
+)
 from hea_opt.errors import InvalidInputError
 from hea_opt.fileio import save_figure
 
@@ -96,20 +102,6 @@ def register(sub: Any) -> None:
     p.set_defaults(func=run)
 
 
-def _int(field: str, raw: str, lo: int, hi: int) -> int:
-    x = number(field, raw)
-    if x != int(x) or not lo <= x <= hi:
-        raise InvalidInputError(field, f"expected an integer in {lo}..{hi}, got {raw!r}")
-    return int(x)
-
-
-def _positive(field: str, raw: str) -> float:
-    x = number(field, raw)
-    if x <= 0:
-        raise InvalidInputError(field, f"must be > 0, got {raw!r}")
-    return x
-
-
 def start_pressures(params: Any, reference: Any) -> tuple[float, float]:
     """Where a simulated run starts: settled at the reference's first feedforward [Pa].
 
@@ -138,7 +130,7 @@ def build_driver(args: argparse.Namespace, params: Any, rate: float, reference: 
     """
     from hea_opt.rig.safety import SafetyConfig
 
-    timeout = _positive("timeout-ms", args.timeout_ms) / 1e3
+    timeout = positive("timeout-ms", args.timeout_ms) / 1e3
     if args.rig_watchdog_ms is None:
         wd = max(100, int(math.ceil(3e3 / rate)))
         if wd > 1000:
@@ -146,13 +138,13 @@ def build_driver(args: argparse.Namespace, params: Any, rate: float, reference: 
                 "rate", f"{rate} Hz is too slow for the rig watchdog (at most 1000 ms; use >= 3 Hz)"
             )
     else:
-        wd = _int("rig-watchdog-ms", args.rig_watchdog_ms, 5, 1000)
+        wd = integer("rig-watchdog-ms", args.rig_watchdog_ms, 5, 1000)
     safety = SafetyConfig.from_params(
         params,
         timeout=timeout,
         safe_state=args.safe_state,
-        ramp_rate=_positive("ramp-kpa-s", args.ramp_kpa_s) * 1e3,
-        slew_rate=_positive("slew-kpa-s", args.slew_kpa_s) * 1e3,
+        ramp_rate=positive("ramp-kpa-s", args.ramp_kpa_s) * 1e3,
+        slew_rate=positive("slew-kpa-s", args.slew_kpa_s) * 1e3,
         rig_watchdog_ms=wd,
     )
     url = str(args.driver)
@@ -165,7 +157,7 @@ def build_driver(args: argparse.Namespace, params: Any, rate: float, reference: 
         else:
             plant_params, cfg = params, PlantConfig()
         cfg = cfg.with_hysteresis(args.hysteresis == "on")
-        seed = _int("seed", args.seed, 0, 2**31 - 1)
+        seed = integer("seed", args.seed, 0, 2**31 - 1)
         p0 = None if reference is None else start_pressures(params, reference)
         return SimDriver(
             plant_params, plant_config=cfg, seed=seed, safety=safety, initial_pressures=p0
@@ -195,9 +187,9 @@ def run(args: argparse.Namespace) -> int:
 
     params, _ = params_from_args(args)
     reference = Trajectory.from_csv(args.reference)
-    rate = _positive("rate", args.rate)
-    horizon = _int("horizon", args.horizon, 1, 100_000)
-    duration = None if args.duration is None else _positive("duration", args.duration)
+    rate = positive("rate", args.rate)
+    horizon = integer("horizon", args.horizon, 1, 100_000)
+    duration = None if args.duration is None else positive("duration", args.duration)
     if args.log is not None and not Path(args.log).parent.exists():
         raise InvalidInputError("log", f"folder does not exist: {Path(args.log).parent}")
     if args.plot is not None and not Path(args.plot).parent.exists():

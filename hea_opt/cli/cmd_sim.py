@@ -13,7 +13,14 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from hea_opt.cli.common import add_params_option, number, number_list, params_from_args, print_json
+from hea_opt.cli.common import (
+    add_params_option,
+    integer,
+    number,
+    number_list,
+    params_from_args,
+    print_json,
+)
 from hea_opt.errors import InvalidInputError
 from hea_opt.fileio import save_figure, write_text
 from hea_opt.model.params import JointParams, read_toml, resolve_params
@@ -96,16 +103,6 @@ def _plant_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seed", default="0", metavar="N", help="sensor noise seed")
 
 
-def _integer(field: str, raw: Any, lo: int, hi: int) -> int:
-    try:
-        v = int(str(raw).strip())
-    except ValueError:
-        raise InvalidInputError(field, f"expected an integer, got {raw!r}") from None
-    if not lo <= v <= hi:
-        raise InvalidInputError(field, f"must be in [{lo}, {hi}], got {v}")
-    return v
-
-
 def _plant_setup(args: argparse.Namespace, planner: JointParams) -> tuple[JointParams, Any]:
     from hea_opt.sim import PlantConfig, load_plant_config
 
@@ -135,7 +132,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     p2 = number("p2", args.p2) * 1e3
     duration = number("duration", args.duration)
     theta0 = math.radians(number("theta0", args.theta0))
-    seed = _integer("seed", args.seed, 0, 2**31 - 1)
+    seed = integer("seed", args.seed, 0, 2**31 - 1)
     plant_params, cfg = _plant_setup(args, params)
     if args.log is not None:
         _writable("log", args.log)
@@ -206,8 +203,8 @@ def cmd_push_test(args: argparse.Namespace) -> int:
     params, _ = params_from_args(args)
     ks = number_list("stiffness", args.stiffness)
     pushes = number_list("push-deg", args.push_deg)
-    trials = _integer("trials", args.trials, 1, 1000)
-    seed = _integer("seed", args.seed, 0, 2**31 - 1)
+    trials = integer("trials", args.trials, 1, 1000)
+    seed = integer("seed", args.seed, 0, 2**31 - 1)
     plant_params, cfg = _plant_setup(args, params)
     results = []
     for i, k in enumerate(ks):
@@ -249,8 +246,8 @@ def cmd_step_test(args: argparse.Namespace) -> int:
     params, _ = params_from_args(args)
     k = number("stiffness", args.stiffness)
     angles = number_list("angles", args.angles)
-    trials = _integer("trials", args.trials, 1, 1000)
-    seed = _integer("seed", args.seed, 0, 2**31 - 1)
+    trials = integer("trials", args.trials, 1, 1000)
+    seed = integer("seed", args.seed, 0, 2**31 - 1)
     plant_params, cfg = _plant_setup(args, params)
     res = step_test(k, angles, trials, None, seed, params, plant_params, cfg)
     if args.plot is not None:

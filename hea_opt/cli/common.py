@@ -45,6 +45,25 @@ def number(field: str, raw: Any) -> float:
     return finite_scalar(field, value)
 
 
+def integer(field: str, raw: Any, lo: int, hi: int) -> int:
+    """An integer in [lo, hi] from a CLI string ("5", not "5.5" or "five")."""
+    try:
+        v = int(str(raw).strip())
+    except ValueError:
+        raise InvalidInputError(field, f"expected an integer, got {raw!r}") from None
+    if not lo <= v <= hi:
+        raise InvalidInputError(field, f"must be an integer in [{lo}, {hi}], got {v}")
+    return v
+
+
+def positive(field: str, raw: Any) -> float:
+    """A finite number > 0 from a CLI string."""
+    x = number(field, raw)
+    if x <= 0:
+        raise InvalidInputError(field, f"must be > 0, got {raw!r}")
+    return x
+
+
 def number_list(field: str, raw: str) -> list[float]:
     """``"-90,-60,30"`` -> [-90.0, -60.0, 30.0]; each element finite."""
     parts = [s.strip() for s in str(raw).split(",")]

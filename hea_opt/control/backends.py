@@ -115,6 +115,7 @@ class OsqpBackend:
         max_iter: int = 4000,
         time_limit: float | None = None,
         check_termination: int = 5,
+        scaling: int = 10,
     ) -> None:
         self.settings = dict(
             eps_abs=eps_abs,
@@ -125,6 +126,7 @@ class OsqpBackend:
             warm_starting=True,
             verbose=False,
             adaptive_rho=True,
+            scaling=scaling,
         )
         if time_limit is not None:
             self.settings["time_limit"] = float(time_limit)
@@ -141,6 +143,8 @@ class OsqpBackend:
         self._inf = inf
         self._n = P.shape[0]
         self._m = A.shape[0]
+        self._lbuf = np.empty(self._m)
+        self._ubuf = np.empty(self._m)
         # The public wrapper's update()/solve() cost tens of microseconds of Python per
         # call (derivative caches, an info namespace); the extension object underneath
         # does the same work directly. Fall back to the wrapper if it is not there.
@@ -161,8 +165,11 @@ class OsqpBackend:
 
     def update(self, q: Array, l: Array, u: Array, Px: Array, Ax: Array) -> None:
         s = self._s()
-        l = np.maximum(l, -self._inf)
-        u = np.minimum(u, self._inf)
+        if self._lbuf.shape != l.shape or self._ubuf.shape != u.shape:
+            self._lbuf = np.empty(l.shape)
+            self._ubuf = np.empty(u.shape)
+        l = np.maximum(l, -self._inf, out=self._lbuf)
+        u = np.minimum(u, self._inf, out=self._ubuf)
         if self._ext is not None:
             self._ext.update_data_vec(q=q, l=l, u=u)
             self._ext.update_data_mat(P_x=Px, P_i=None, A_x=Ax, A_i=None)

@@ -20,6 +20,17 @@ Array = NDArray[np.float64]
 def limit(cmd: Array, last: Array | None, p_min: float, p_max: float, slew_step: float) -> Array:
     """``cmd`` made finite, slew-limited from ``last`` and clipped to [p_min, p_max] [Pa]."""
     out = np.array(cmd, dtype=float)
+    if out.ndim == 1 and last is not None:
+        # the per-step case (a few entries): the same operations on floats
+        base_l = np.asarray(last, dtype=float).tolist()
+        if len(base_l) == out.size and all(math.isfinite(b) for b in base_l):
+            res = []
+            for x, b in zip(out.tolist(), base_l, strict=True):
+                if not math.isfinite(x):
+                    x = b
+                x = min(max(x, b - slew_step), b + slew_step)
+                res.append(min(max(x, p_min), p_max))
+            return np.array(res)
     base = np.full(out.shape, p_min) if last is None else np.asarray(last, dtype=float)
     bad = ~np.isfinite(out)
     out[bad] = base[bad]

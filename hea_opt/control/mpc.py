@@ -23,6 +23,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field, fields, replace
 from typing import Any
 
+import casadi as ca
 import numpy as np
 from numpy.typing import NDArray
 
@@ -36,10 +37,11 @@ from hea_opt.control.prediction import (
     U_SCALE,
     ModelConfig,
     PredictionModel,
+    bind_buffers,
     default_blocks,
     k_star_float,
 )
-from hea_opt.control.qp import CondensedQp, QpData, QpWeights
+from hea_opt.control.qp import CondensedQp, QpData, QpWeights, compile_function
 from hea_opt.errors import InvalidInputError, SolverError
 from hea_opt.model.equilibrium import inverse_pressures
 from hea_opt.model.params import JointParams
@@ -71,6 +73,9 @@ class MpcDiagnostics:
     plan: Array | None = None  # (NU, N) [Pa], the accepted plan
     predicted_angle: Array | None = None  # (N,) [rad]
     history: list[str] = field(default_factory=list)
+
+
+_NUMBER = (int, float, np.floating)
 
 
 def _bool(name: str, v: Any) -> bool:
@@ -168,6 +173,25 @@ class MpcBase:
         self._xlin_buf = np.empty((NX, n + 1))
         self._yref_buf = np.empty((2, n))
         self._ubuf = np.empty((NU, self.D + 1))
+        self._peq_buf = np.empty((NU, n + 1), order="F")
+        self._uffc_buf = np.empty((NU, n + 1), order="F")
+        # the reference's feedforward, linearisation point and aligned outputs in one
+        # (compiled) Function, evaluated zero-copy (see _reference_function)
+        self._ref_in = [np.zeros(n + 1) for _ in range(4)] + [np.zeros(2)]
+        self._ref_out = [
+            self._peq_buf,
+            np.empty((NX, n + 1), order="F"),
+            np.empty((2, n), order="F"),
+            self._uffc_buf,
+        ]
+        self._xlin_fast = self._ref_out[1]
+        self._yref_fast = self._ref_out[2]
+        self._ref_eval = bind_buffers(
+            compile_function(self._reference_function(), jit), self._ref_in, self._ref_out
+        )
+        self._fast_ref = False  # this step's window went through _ref_eval
+        self._nv = self.qp.nv
+        self._blocks = np.asarray(self.qp.blocks)
         self.diagnostics = MpcDiagnostics()
         self.reset()
         self._warm_up()
@@ -191,7 +215,7 @@ class MpcBase:
     def _check_state(self, s: JointState) -> None:
         for name in ("angle", "p1", "p2"):
             v = getattr(s, name)
-            if not isinstance(v, int | float | np.floating) or not math.isfinite(float(v)):
+            if not isinstance(v, _NUMBER) or not math.isfinite(float(v)):
                 raise InvalidInputError(f"state.{name}", f"must be finite, got {v!r}")
 
     def _window(self, ref: Trajectory) -> Trajectory:
@@ -206,14 +230,34 @@ class MpcBase:
         pressures the regulators should reach. u_ff: the commands to send at each
         sample: the reference's own p1/p2 when it carries them (a planner's commands
         already lead the lag and dead time), else p_eq shifted by the dead time.
+
+        Without a known torque the work is one Function call (:meth:`_reference_function`),
+        which also leaves the reference linearisation and the aligned outputs in buffers.
         """
         w = self.weights
+        has_p = ref.p1 is not None and ref.p2 is not None
+        if ref.torque is None and ref.t.size == self.n + 1:
+            ins = self._ref_in
+            ins[0][:] = ref.angle
+            ins[1][:] = ref.stiffness
+            if has_p:
+                ins[2][:] = ref.p1
+                ins[3][:] = ref.p2
+            lim = ins[4]
+            lim[0] = w.p_min
+            lim[1] = w.p_max
+            self._ref_eval()
+            self._fast_ref = True
+            p_eq = self._peq_buf
+            u_ff = self._uffc_buf if has_p else p_eq[:, self._ilead]
+            return p_eq, u_ff
+        self._fast_ref = False
         if ref.torque is None:
             p_eq = self._inverse(ref.angle, ref.stiffness)
         else:
             p_eq = np.vstack(inverse_pressures(self.params, ref.angle, ref.stiffness, ref.torque))
         np.minimum(np.maximum(p_eq, w.p_min, out=p_eq), w.p_max, out=p_eq)
-        if ref.p1 is not None and ref.p2 is not None:
+        if has_p:
             u_ff = self._uff_buf
             u_ff[0] = ref.p1
             u_ff[1] = ref.p2
@@ -221,6 +265,46 @@ class MpcBase:
         else:
             u_ff = p_eq[:, self._ilead]
         return p_eq, u_ff
+
+    def _reference_function(self) -> ca.Function:
+        """(angle, stiffness, p1, p2 (each N+1), [p_min, p_max]) -> (p_eq, Xlin, yref, u_ff):
+        :meth:`_inverse` clipped, :meth:`_reference_linearisation`'s states, :meth:`_yref`
+        and the reference's own pressures clipped (the same formulas, one call)."""
+        n, p, dt = self.n, self.params, self.dt
+        th = ca.SX.sym("angle", n + 1)
+        k = ca.SX.sym("stiffness", n + 1)
+        r1 = ca.SX.sym("p1", n + 1)
+        r2 = ca.SX.sym("p2", n + 1)
+        lim = ca.SX.sym("lim", 2)
+
+        def clip(v: ca.SX) -> ca.SX:
+            return ca.fmin(ca.fmax(v, lim[0]), lim[1])
+
+        s1 = p.x01 + p.r * th
+        s2 = p.x02 - p.r * th
+        kr = k / p.r**2
+        den = p.x01 + p.x02
+        e1 = clip(s1 * ((p.k1 + p.k2) * p.x02 - kr * s2) / (p.k1 * den * p.c1))
+        e2 = clip(s2 * ((p.k1 + p.k2) * p.x01 - kr * s1) / (p.k2 * den * p.c2))
+        ix = [int(i) for i in self._ix]
+        thx = ca.vertcat(*[th[i] for i in ix])
+        om = [(thx[1] - thx[0]) / dt]
+        om += [(thx[j + 1] - thx[j - 1]) * (0.5 / dt) for j in range(1, n)]
+        om.append((thx[n] - thx[n - 1]) / dt)
+        X = ca.horzcat(
+            thx, ca.vertcat(*om), ca.vertcat(*[e1[i] for i in ix]), ca.vertcat(*[e2[i] for i in ix])
+        ).T
+        yref = ca.horzcat(
+            ca.vertcat(*[th[i] for i in ix[1:]]), ca.vertcat(*[k[i] for i in ix[1:]])
+        ).T
+        outs = [ca.horzcat(e1, e2).T, X, yref, ca.horzcat(clip(r1), clip(r2)).T]
+        return ca.Function(
+            f"hea_mpc_ref_{n}_{self.D}",
+            [th, k, r1, r2, lim],
+            [ca.densify(o) for o in outs],
+            ["angle", "stiffness", "p1", "p2", "lim"],
+            ["p_eq", "Xlin", "yref", "uff"],
+        )
 
     def _inverse(self, angle: Array, stiffness: Array) -> Array:
         """Eqs (5)-(6) with tau = 0, (NU, len) [Pa] (hea_opt.model.equilibrium.inverse_pressures
@@ -239,6 +323,8 @@ class MpcBase:
         self, ref: Trajectory, p_eq: Array, u_ff: Array
     ) -> tuple[Array, Array]:
         """States and inputs along the reference (the LTV-MPC's linearisation point)."""
+        if self._fast_ref:
+            return self._xlin_fast, u_ff[:, : self.n]
         ix = self._ix
         X = self._xlin_buf
         th = X[0]
@@ -253,8 +339,12 @@ class MpcBase:
     def _linearisation(self, ref: Trajectory, p_eq: Array, u_ff: Array) -> tuple[Array, Array]:
         raise NotImplementedError
 
-    def _accepted(self, sol: QpSolution, X: Array, data: QpData) -> None:
-        """Subclass hook after an accepted solve."""
+    def _accepted(self, sol: QpSolution, X: Array, data: QpData, plan: Array) -> Array | None:
+        """Hook after an accepted solve (``plan`` = its per-step inputs [Pa]); returns the
+        predicted angles (N,) [rad] of steps 1..N."""
+        if sol.x is None:
+            return None
+        return X[0, 1:] + (data.S[0::NX] @ sol.x[: self._nv] + data.s0[0::NX])
 
     # ------------------------------------------------------------------
     def _solve_qp(self, data: QpData) -> QpSolution:
@@ -273,17 +363,23 @@ class MpcBase:
     def _hard_limits_ok(self, z: Array, uprev: Array) -> bool:
         """Independent check of the hard constraints on the solver's blocked inputs."""
         w = self.weights
-        v = z[: self.qp.nv].reshape(-1, NU) * U_SCALE
+        v = (z[: self._nv] * U_SCALE).tolist()  # [Pa], blocks' inputs in order, NU each
         # OSQP meets its constraints to eps (about 1e-4 bar here); anything beyond
         # 1 kPa is not a rounding error but a broken answer. The command is then
         # clipped exactly onto the limits (fallback.limit).
         tol = 1e3
-        if v.min() < w.p_min - tol or v.max() > w.p_max + tol:
-            return False
-        steps = np.abs(v[0] - uprev).max()
-        if v.shape[0] > 1:
-            steps = max(steps, np.abs(v[1:] - v[:-1]).max())
-        return bool(steps <= self._slew_step + tol)
+        lo = w.p_min - tol
+        hi = w.p_max + tol
+        lim = self._slew_step + tol
+        prev = [float(x) for x in uprev]
+        for i, x in enumerate(v):
+            # written so that a NaN fails every test
+            if not (lo <= x <= hi):
+                return False
+            base = prev[i] if i < NU else v[i - NU]
+            if not (abs(x - base) <= lim):
+                return False
+        return True
 
     def _warm_up(self) -> None:
         """Set the backend up on a rest problem (so the first real step is not the slow one)."""
@@ -320,6 +416,8 @@ class MpcBase:
 
     def _yref(self, ref: Trajectory) -> Array:
         """Angle and stiffness references (2, N) of the predicted outputs (dead time aligned)."""
+        if self._fast_ref:
+            return self._yref_fast
         y = self._yref_buf
         y[0] = ref.angle[self._ix[1:]]
         y[1] = ref.stiffness[self._ix[1:]]
@@ -363,9 +461,7 @@ class MpcBase:
             if sol.found and sol.x is not None and self._hard_limits_ok(sol.x, uprev):
                 plan = self.qp.inputs(sol.x)
                 if data is not None and X is not None:
-                    self._accepted(sol, X, data)
-                    dX = (data.S @ sol.x[: self.qp.nv] + data.s0).reshape(self.n, NX).T
-                    diag.predicted_angle = X[0, 1:] + dX[0]
+                    diag.predicted_angle = self._accepted(sol, X, data, plan)
                 candidate = plan
             else:
                 if status is Status.OPTIMAL:  # "solved" with a non-finite or out-of-limit x

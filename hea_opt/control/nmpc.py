@@ -115,16 +115,20 @@ class Nmpc(MpcBase):
         U[:, -1] = self._Us[:, -1]
         return X, U
 
-    def _store(self, z: Array, X: Array, data: QpData) -> tuple[Array, Array]:
+    def _store(
+        self, z: Array, X: Array, data: QpData, U: Array | None = None
+    ) -> tuple[Array, Array]:
         dX = (data.S @ z[: self.qp.nv] + data.s0).reshape(self.n, NX).T
         Xn = np.empty_like(X)
         Xn[:, 0] = data.x0
         Xn[:, 1:] = X[:, 1:] + dX
-        return Xn, self.qp.inputs(z)
+        return Xn, self.qp.inputs(z) if U is None else U
 
-    def _accepted(self, sol: QpSolution, X: Array, data: QpData) -> None:
+    def _accepted(self, sol: QpSolution, X: Array, data: QpData, plan: Array) -> Array | None:
         if sol.x is not None and self.mode != "ipopt":
-            self._Xs, self._Us = self._store(sol.x, X, data)
+            self._Xs, self._Us = self._store(sol.x, X, data, plan)
+            return self._Xs[0, 1:]
+        return super()._accepted(sol, X, data, plan)
 
     # optimisation ----------------------------------------------------------------
     def _optimise(

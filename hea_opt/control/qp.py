@@ -498,7 +498,8 @@ class CondensedQp:
 
     def inputs(self, z: Array) -> Array:
         """Per-step inputs (NU, N) [Pa] of a solution z."""
-        return (self.E @ z[: self.nv]).reshape(self.n, NU).T * U_SCALE
+        # = (E @ v) reshaped: each block's inputs repeated over its steps
+        return np.repeat(z[: self.nv].reshape(self.nb, NU), self.blocks, axis=0).T * U_SCALE
 
     def matrices(self, data: QpData) -> tuple[sp.csc_matrix, sp.csc_matrix]:
         """P (upper triangle) and A as sparse matrices with the fixed pattern."""

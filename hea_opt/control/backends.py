@@ -106,6 +106,10 @@ class OsqpBackend:
         Wall-time cap of one solve [s] (None: none).
     check_termination
         Check the termination criteria every this many iterations.
+    scaling
+        Ruiz equilibration passes, redone on every matrix update (OSQP's default 10
+        costs about 40 us per update here; 5 gives the same iterations and answers on
+        the MPC QPs, and termination is on the unscaled residuals either way).
     """
 
     def __init__(
@@ -115,7 +119,7 @@ class OsqpBackend:
         max_iter: int = 4000,
         time_limit: float | None = None,
         check_termination: int = 5,
-        scaling: int = 10,
+        scaling: int = 5,
     ) -> None:
         self.settings = dict(
             eps_abs=eps_abs,

@@ -94,6 +94,15 @@ def main(argv: Sequence[str] | None = None) -> int:
         return int(exc.code) if isinstance(exc.code, int) else EXIT_USAGE
     if args.verbose:
         logging.basicConfig(level=logging.INFO, format="%(name)s: %(message)s")
+    else:
+        # the one long silent step a user would otherwise wonder about: compiling an MPC's
+        # QP function the first time a configuration is used (30-60 s, then cached)
+        progress = logging.getLogger("hea_opt.control.qp")
+        if not progress.handlers:
+            handler = logging.StreamHandler(sys.stderr)
+            handler.setFormatter(logging.Formatter("hea-opt: %(message)s"))
+            progress.addHandler(handler)
+            progress.setLevel(logging.INFO)
     try:
         return int(args.func(args))
     except InvalidInputError as exc:

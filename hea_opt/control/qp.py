@@ -137,11 +137,32 @@ def compile_function(fun: ca.Function, enabled: bool = True) -> ca.Function:
         return fun
 
 
+def _stage_function(model: PredictionModel) -> ca.Function:
+    """One stage's linearisation (x, u_prev, u, x_next, d) -> (xf, A, Ba, Bb, g, K*):
+    ``F2_jac_sparse`` at (x, u_prev, u) and the stiffness K* and its gradient (p1, p2)
+    at x_next, with their structural zeros."""
+    x = ca.SX.sym("x", NX)
+    ua = ca.SX.sym("u_prev", NU)
+    ub = ca.SX.sym("u", NU)
+    xl = ca.SX.sym("x_next", NX)
+    d = ca.SX.sym("d", ND)
+    xf, A, Ba, Bb, _ = model.F2_jac_sparse(x, ua, ub, d)
+    g = model.k_star_grad(xl)[2:4]
+    return ca.Function("hea_mpc_stage", [x, ua, ub, xl, d], [xf, A, Ba, Bb, g, model.k_star(xl)])
+
+
 def _sensitivity_exprs(
-    model: PredictionModel, n: int, blocks: tuple[int, ...]
+    model: PredictionModel,
+    n: int,
+    blocks: tuple[int, ...],
+    stages: list[ca.SX] | None = None,
 ) -> tuple[list[ca.SX], list[ca.SX]]:
     """Symbolic inputs (x_meas, d, ubuf, Xlin, Ulin) and outputs (x0, S, s0, G, y0), with
-    their structural zeros (future blocks do not move past outputs)."""
+    their structural zeros (future blocks do not move past outputs).
+
+    With ``stages`` (the outputs of :func:`_stage_function` of the N stages, concatenated
+    horizontally, as symbols: see :meth:`CondensedQp._assembly`), the stage
+    linearisations are read from them instead of being expanded here."""
     nb = len(blocks)
     nv = NU * nb
     D = model.delay_steps
@@ -163,7 +184,13 @@ def _sensitivity_exprs(
     for k in range(n):
         # the regulators see the previous command for the dead time's fraction of a period
         ua = ubuf[:, D] if k == 0 else Ulin[:, k - 1]
-        xf, A, Ba, Bb, _ = model.F2_jac_sparse(Xlin[:, k], ua, Ulin[:, k], d)
+        if stages is None:
+            xf, A, Ba, Bb, _ = model.F2_jac_sparse(Xlin[:, k], ua, Ulin[:, k], d)
+        else:
+            xf = stages[0][:, k]
+            A = stages[1][:, NX * k : NX * k + NX]
+            Ba = stages[2][:, NU * k : NU * k + NU]
+            Bb = stages[3][:, NU * k : NU * k + NU]
         j = int(block_of[k])
         Bv = ca.SX(NX, nv)
         Bv[:, NU * j : NU * j + NU] = Bb * U_SCALE
@@ -177,11 +204,14 @@ def _sensitivity_exprs(
         S_rows.append(S)
         s_rows.append(s0)
         xl = Xlin[:, k + 1]
-        g = model.k_star_grad(xl)[2:4]
+        if stages is None:
+            g, ks = model.k_star_grad(xl)[2:4], model.k_star(xl)
+        else:
+            g, ks = stages[4][:, k], stages[5][:, k]
         G_th.append(S[0, :])
         y_th.append(xl[0] + s0[0])
         G_k.append(ca.mtimes(g.T, S[2:4, :]))
-        y_k.append(model.k_star(xl) + ca.dot(g, s0[2:4]))
+        y_k.append(ks + ca.dot(g, s0[2:4]))
     ins = [xm, d, ubuf, Xlin, Ulin]
     outs = [
         x0,
@@ -341,13 +371,20 @@ class CondensedQp:
             np.zeros(NX * n),
             np.zeros((2 * n, nv), order="F"),
             np.zeros(2 * n),
-            np.zeros(self.P_pattern.nnz),
             np.zeros(nz),
             np.zeros(self.A_pattern.nnz),
             np.zeros(m),
             np.zeros(m),
         ]
         self._eval = bind_buffers(self.qp_fun, self._in, self._out)
+        # the Hessian G' W G + const in numpy: a small dense BLAS product, cache-friendly
+        # (unrolled into the compiled Function it was over a third of its code)
+        self._Px = np.zeros(self.P_pattern.nnz)
+        self._WG = np.zeros((2 * n, nv), order="F")
+        self._Hvv = np.zeros((nv, nv))
+        self._H = np.zeros((nz, nz))
+        self._GT = self._out[3].T  # C-contiguous view of the (Fortran-order) G buffer
+        self._hcache: tuple[QpWeights, Array, Array] | None = None
 
     def evaluate(
         self, x_meas: Array, d: Array, ubuf: Array, Xlin: Array, Ulin: Array
@@ -364,33 +401,33 @@ class CondensedQp:
         return x0, S, s0, G, y0
 
     def _assembly(self) -> ca.Function:
-        """The whole QP of one step as one Function: the sensitivities, then the cost and
-        constraint values in the fixed sparsity patterns (no numpy assembly per step)."""
-        n, nv, nz, m = self.n, self.nv, self.nz, self.m
+        """The QP of one step as one Function: the sensitivities, then the gradient and the
+        constraint values in the fixed sparsity pattern (the Hessian is left to
+        :meth:`build`: unrolled, its dense product was over a third of the code)."""
+        n, nv, m = self.n, self.nv, self.m
+        # the N stage linearisations: one compiled loop over a mapped stage Function
+        # instead of N unrolled copies (the code then fits the caches far better)
+        stage_map = _stage_function(self.model).map(n)
+        stages = [ca.SX.sym(f"stage{i}", stage_map.sparsity_out(i)) for i in range(6)]
         (xm, d, ubuf, Xlin, Ulin), (x0, S, s0, G, y0) = _sensitivity_exprs(
-            self.model, n, self.blocks
+            self.model, n, self.blocks, stages
         )
         yref = ca.SX.sym("yref", 2, n)
         uff = ca.SX.sym("uff", NU, n)
         uprev = ca.SX.sym("uprev", NU)
         w = ca.SX.sym("w", N_WEIGHTS)
-        w_angle, w_k, w_rate, w_ff, rho, eps = (w[i] for i in range(6))
+        w_angle, w_k, w_rate, w_ff, rho = (w[i] for i in range(5))  # w[5]: build()
         th_min, th_max, k_floor, p_min, p_max, slew = (w[i] for i in range(6, 12))
         scale = 2.0 / n
         wdiag = ca.vertcat(ca.repmat(w_angle, n, 1), ca.repmat(w_k, n, 1)) * scale
         WG = ca.mtimes(ca.diag(wdiag), G)
         e = y0 - ca.vertcat(yref[0, :].T, yref[1, :].T)
-        Hvv = ca.mtimes(G.T, WG) + scale * (w_rate * ca.DM(self._DtD) + w_ff * ca.DM(self._EtE))
         uff_flat = ca.vec(uff) / U_SCALE
         qv = (
             ca.mtimes(WG.T, e)
             - scale * w_rate * ca.mtimes(ca.DM(self._Dt0), uprev / U_SCALE)
             - scale * w_ff * ca.mtimes(ca.DM(self._Et), uff_flat)
         )
-        H = ca.SX.zeros(nz, nz)
-        H[:nv, :nv] = Hvv
-        H[nv, nv] = scale * eps
-        H[nv + 1, nv + 1] = scale * eps
         q = ca.vertcat(qv, rho / n, rho / n)  # the docstring's cost: 1/N (... + rho s)
         A = ca.SX(ca.DM(self._A_const))
         c = self.con_steps
@@ -429,19 +466,23 @@ class CondensedQp:
             s0,
             G,
             y0,
-            values(H, self.P_pattern),
             q,
             values(A, self.A_pattern),
             ca.vertcat(*lo),
             ca.vertcat(*hi),
         ]
-        return ca.Function(
-            f"hea_mpc_qp_{n}_" + "_".join(str(b) for b in self.blocks),
-            [xm, d, ubuf, Xlin, Ulin, yref, uff, uprev, w],
-            [ca.densify(o) for o in outs],
-            ["x_meas", "d", "ubuf", "Xlin", "Ulin", "yref", "uff", "uprev", "w"],
-            ["x0", "S", "s0", "G", "y0", "Px", "q", "Ax", "l", "u"],
-        )
+        ins = [xm, d, ubuf, Xlin, Ulin, yref, uff, uprev, w]
+        names_in = ["x_meas", "d", "ubuf", "Xlin", "Ulin", "yref", "uff", "uprev", "w"]
+        names_out = ["x0", "S", "s0", "G", "y0", "q", "Ax", "l", "u"]
+        name = f"hea_mpc_qp_{n}_" + "_".join(str(b) for b in self.blocks)
+        condense = ca.Function(name + "_condense", ins + stages, [ca.densify(o) for o in outs])
+        mx_in = [ca.MX.sym(nm, v.sparsity()) for nm, v in zip(names_in, ins, strict=True)]
+        xm_, d_, ubuf_, Xlin_, Ulin_ = mx_in[:5]
+        D = self.model.delay_steps
+        u_prev = ca.horzcat(ubuf_[:, D], Ulin_[:, : n - 1]) if n > 1 else ubuf_[:, D]
+        st = stage_map(Xlin_[:, :n], u_prev, Ulin_, Xlin_[:, 1:], ca.repmat(d_, 1, n))
+        mx_out = list(condense.call([*mx_in, *st]))
+        return ca.Function(name, mx_in, mx_out, names_in, names_out)
 
     def weight_vector(self, w: QpWeights) -> Array:
         """The weights and limits as the QP Function's ``w`` input (cached per object)."""
@@ -465,6 +506,19 @@ class CondensedQp:
             )
             self._wcache = (w, vec)
         return self._wcache[1]
+
+    def _hessian_terms(self, w: QpWeights) -> tuple[Array, Array]:
+        """The output weights (2N,) and the constant part of the Hessian (NV x NV), both
+        already scaled by 2/N; the slack entries of ``_H`` set (cached per object)."""
+        if self._hcache is None or self._hcache[0] is not w:
+            n, nv = self.n, self.nv
+            scale = 2.0 / n
+            wdiag = np.concatenate([np.full(n, w.w_angle), np.full(n, w.w_stiffness)]) * scale
+            const = scale * (w.w_rate * self._DtD + w.w_ff * self._EtE)
+            self._H[nv, nv] = scale * w.soft_quadratic
+            self._H[nv + 1, nv + 1] = scale * w.soft_quadratic
+            self._hcache = (w, wdiag[:, None].copy(), const)
+        return self._hcache[1], self._hcache[2]
 
     def build(
         self,
@@ -493,7 +547,13 @@ class CondensedQp:
         ins[7][:] = uprev
         ins[8][:] = self.weight_vector(w)
         self._eval()
-        x0, S, s0, _, _, Px, q, Ax, lo, hi = self._out
+        x0, S, s0, G, _, q, Ax, lo, hi = self._out
+        wdiag, const = self._hessian_terms(w)
+        np.multiply(G, wdiag, out=self._WG)
+        np.matmul(self._GT, self._WG, out=self._Hvv)
+        self._Hvv += const
+        self._H[: self.nv, : self.nv] = self._Hvv
+        Px = np.take(self._H, self._P_flat, out=self._Px)
         return QpData(Px=Px, q=q, Ax=Ax, l=lo, u=hi, x0=x0.copy(), S=S, s0=s0)
 
     def inputs(self, z: Array) -> Array:

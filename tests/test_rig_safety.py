@@ -97,17 +97,20 @@ def test_plant_never_sees_bad_pressure(values: list[tuple[float, float]]) -> Non
     d.configure()
     d.activate()
     _bypass(d)
+    armed = len(plant.commands)  # from here on every plant step runs a command in force
     for p1, p2 in values:
-        try:
+        if all(math.isfinite(v) and LO <= v <= HI for v in (p1, p2)):
             d.write(PressureCommand(p1, p2))
-        except InvalidInputError:
-            pass
+        else:
+            # the gate refuses it, even with the upstream filter switched off
+            with pytest.raises(InvalidInputError):
+                d.write(PressureCommand(p1, p2))
         d.clock.advance(0.005)  # type: ignore[attr-defined]
         d.read()
-    # the plant starts at 0 kPa (nothing applied before the first command), then only
-    # ever gets commands that passed the gate
-    for a, b in plant.commands:
-        assert (a, b) == (0.0, 0.0) or (LO <= a <= HI and LO <= b <= HI)
+    ran = plant.commands[armed:]
+    assert ran, "the plant was never stepped with a command in force"
+    for a, b in ran:
+        assert LO <= a <= HI and LO <= b <= HI
 
 
 @given(p1=anything, p2=anything)

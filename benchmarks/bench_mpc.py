@@ -239,6 +239,10 @@ def run(quick: bool = False) -> dict[str, float | None]:
         "feedforward_angle_rms_deg": ff["angle_rms_deg"],
         "mpc_over_ff_improvement": ff["angle_rms_deg"] / ltv["angle_rms_deg"],
         "mpc_stiffness_rms": ltv["stiffness_rms"],
+        # over the whole run, the first second from the vented start included
+        "mpc_angle_rms_full_deg": ltv["angle_rms_full_deg"],
+        "mpc_stiffness_rms_full": ltv["stiffness_rms_full"],
+        "feedforward_angle_rms_full_deg": ff["angle_rms_full_deg"],
         "mpc_pressure_violations": float(ltv["pressure_violations"]),
         "mpc_fallbacks": float(ltv["fallbacks"]),
         "nmpc_angle_rms_deg": nmpc["angle_rms_deg"],

@@ -65,3 +65,100 @@ def test_run_records_send_times_on_the_schedule_with_a_fake_clock() -> None:
     assert res.t_sent is not None
     # simulated time does not move while the loop computes: filtered exactly on schedule
     np.testing.assert_allclose(res.t_sent - res.t_sent[0], np.arange(10) / 50.0, atol=1e-12)
+
+
+@pytest.mark.network
+def test_a_latch_left_by_an_earlier_session_is_reported_or_refused() -> None:
+    import time
+
+    from hea_opt.errors import RigFault
+    from hea_opt.rig.emulator import Emulator
+    from hea_opt.rig.safety import SafetyConfig
+    from hea_opt.rig.udp_driver import UdpDriver
+
+    safety = SafetyConfig.from_params(PAPER, rig_watchdog_ms=20, safe_state="hold")
+    with Emulator(PAPER, None, port=0) as emu:
+        with UdpDriver("127.0.0.1", emu.port, PAPER, safety=safety) as first:
+            first.activate()
+            assert not first.stale_latch_cleared  # a fresh rig has nothing to clear
+        time.sleep(0.1)  # the first session went quiet: the rig's watchdog latches
+        refusing = UdpDriver("127.0.0.1", emu.port, PAPER, safety=safety)
+        refusing.clear_stale_watchdog = False
+        with refusing, pytest.raises(RigFault, match="watchdog"):
+            refusing.activate()
+        with UdpDriver("127.0.0.1", emu.port, PAPER, safety=safety) as second:
+            second.activate()
+            assert second.stale_latch_cleared
+
+
+def test_run_passes_the_slew_limit_to_the_mpc(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    from hea_opt.cli.main import main
+    from hea_opt.rig.log import read_run_log
+
+    t = np.linspace(0.0, 2.0, 21)
+    ref = Trajectory(t, np.radians(np.where(t < 0.5, 0.0, 40.0)), np.full(t.size, 0.2))
+    ref_csv, log = tmp_path / "ref.csv", tmp_path / "run.csv"
+    ref.to_csv(ref_csv)
+    slew_kpa_s = 400.0
+    code = main(
+        [
+            "run",
+            "--reference",
+            str(ref_csv),
+            "--controller",
+            "ltv",
+            "--driver",
+            "sim",
+            "--slew-kpa-s",
+            str(slew_kpa_s),
+            "--log",
+            str(log),
+        ]
+    )
+    assert code == 0
+    rows = read_run_log(log)
+    for key in ("p1_cmd_kpa", "p2_cmd_kpa"):
+        steps = np.abs(np.diff(np.asarray(rows[key], dtype=float)))
+        assert steps.max() <= slew_kpa_s * 0.01 + 1e-6  # 100 Hz: 4 kPa per period
+        assert steps.max() >= 0.9 * slew_kpa_s * 0.01  # the 40 deg step really is slew-bound
+    # and no fallback was needed to keep it there
+    assert set(rows["status"]) == {"optimal"}
+
+
+def test_a_refusal_inside_the_run_is_a_fault_with_a_summary(tmp_path, capsys, monkeypatch) -> None:  # type: ignore[no-untyped-def]
+    import json
+
+    import hea_opt.control.registry as registry
+    from hea_opt.cli.main import main
+    from hea_opt.control.base import ControlOutput
+    from hea_opt.rig.log import read_run_log
+    from hea_opt.status import Status
+
+    class GoesNaN:
+        """Good for 5 steps, then a NaN command (a broken controller)."""
+
+        def __init__(self) -> None:
+            self.k = 0
+
+        def reset(self) -> None:
+            self.k = 0
+
+        def step(self, state, reference):  # type: ignore[no-untyped-def]
+            self.k += 1
+            p = 100e3 if self.k <= 5 else float("nan")
+            return ControlOutput(p, p, Status.OPTIMAL)
+
+    monkeypatch.setattr(registry, "make_controller", lambda *a, **k: GoesNaN())
+    t = np.linspace(0.0, 1.0, 11)
+    ref_csv, log = tmp_path / "ref.csv", tmp_path / "run.csv"
+    Trajectory(t, np.zeros(t.size), np.full(t.size, 0.2)).to_csv(ref_csv)
+    code = main(
+        ["run", "--reference", str(ref_csv), "--driver", "sim", "--log", str(log), "--json"]
+    )
+    out, err = capsys.readouterr()
+    assert code == 4
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and "p1_cmd" in lines[0]
+    summary = json.loads(out.strip().splitlines()[-1])
+    assert summary["outcome"] == "fault" and summary["cycles"] == 5
+    assert len(read_run_log(log)["t_s"]) == 5  # the log is whole

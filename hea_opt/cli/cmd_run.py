@@ -81,8 +81,15 @@ def register(sub: Any) -> None:
     p.add_argument(
         "--slew-kpa-s",
         metavar="KPA_S",
-        default="3000",
-        help="command slew limit [kPa/s]; default 3000",
+        default=None,
+        help="command slew limit [kPa/s] of the safety layer and, for an MPC, of its hard "
+        "constraint; default: the safety layer 3000, the MPC its own 2000",
+    )
+    p.add_argument(
+        "--keep-latch",
+        action="store_true",
+        help="refuse to start when the rig shows a watchdog latch an earlier session left "
+        "(default: reset it at activation and report rig_latch_cleared in the summary)",
     )
     p.add_argument(
         "--timeout-ms",
@@ -144,8 +151,12 @@ def build_driver(args: argparse.Namespace, params: Any, rate: float, reference: 
         timeout=timeout,
         safe_state=args.safe_state,
         ramp_rate=positive("ramp-kpa-s", args.ramp_kpa_s) * 1e3,
-        slew_rate=positive("slew-kpa-s", args.slew_kpa_s) * 1e3,
         rig_watchdog_ms=wd,
+        **(
+            {}
+            if args.slew_kpa_s is None
+            else {"slew_rate": positive("slew-kpa-s", args.slew_kpa_s) * 1e3}
+        ),
     )
     url = str(args.driver)
     if url == "sim":
@@ -195,10 +206,16 @@ def run(args: argparse.Namespace) -> int:
     if args.plot is not None and not Path(args.plot).parent.exists():
         raise InvalidInputError("plot", f"folder does not exist: {Path(args.plot).parent}")
     driver = build_driver(args, params, rate, reference)
-    controller = make_controller(args.controller, params, rate_hz=rate, horizon=horizon)
+    driver.clear_stale_watchdog = not args.keep_latch
+    options: dict[str, Any] = {}
+    if args.slew_kpa_s is not None and args.controller != "feedforward":
+        # the MPC's hard slew constraint and the safety layer's limit are the same number
+        options["slew"] = positive("slew-kpa-s", args.slew_kpa_s) * 1e3
+    controller = make_controller(args.controller, params, rate_hz=rate, horizon=horizon, **options)
 
     previous = signal.signal(signal.SIGTERM, _on_sigterm)
     result = None
+    runtime_refusal: str | None = None
     try:
         with driver:
             try:
@@ -214,11 +231,21 @@ def run(args: argparse.Namespace) -> int:
             except (RigFault, KeyboardInterrupt) as exc:
                 result = getattr(exc, "run_result", None)
                 raise
+            except InvalidInputError as exc:
+                result = getattr(exc, "run_result", None)
+                if result is None:
+                    raise  # refused before the loop started: bad input, exit 2
+                # refused once running (a controller's output or a measurement the
+                # safety layer would not pass): the rig is already safe-stopped
+                runtime_refusal = str(exc)
             finally:
                 if result is not None:
                     _outputs(args, result)
     finally:
         signal.signal(signal.SIGTERM, previous)
+    if runtime_refusal is not None:
+        sys.stderr.write(f"hea-opt run: fault: stopped safely: {runtime_refusal}\n")
+        return EXIT_RIG
     if result.outcome == "controller-fault":
         sys.stderr.write(f"hea-opt run: fault: {result.error}\n")
         return EXIT_RIG

@@ -69,11 +69,12 @@ class QpSolution:
 
     @property
     def found(self) -> bool:
-        """Optimal and every entry finite: the only answer a controller may use."""
+        """Optimal and every entry finite (the duals too: they seed the next warm start)."""
         return (
             self.status is Status.OPTIMAL
             and self.x is not None
             and bool(np.all(np.isfinite(self.x)))
+            and (self.y is None or bool(np.all(np.isfinite(self.y))))
         )
 
 

@@ -105,6 +105,9 @@ def metrics(res: Any, params: JointParams, outputs: list[Any] | None = None) -> 
         "angle_rms_steady_deg": float(np.sqrt(np.mean(err[steady] ** 2))),
         "angle_max_deg": float(np.max(np.abs(err[tracking]))),
         "stiffness_rms": float(np.sqrt(np.mean(kerr[tracking] ** 2))),
+        # the same over the whole run, the vented start included
+        "angle_rms_full_deg": float(np.sqrt(np.mean(err**2))),
+        "stiffness_rms_full": float(np.sqrt(np.mean(kerr[np.isfinite(kerr)] ** 2))),
         "pressure_violations": bad,
         "step_ms_median": float(np.median(st)),
         "step_ms_p99": float(np.percentile(st, 99)),

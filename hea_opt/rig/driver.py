@@ -83,6 +83,8 @@ class Driver(ABC):
         #: left when it stopped talking: read() reports it, activate() clears it.
         #: Other faults, and any latch after arming, raise and need reset().
         self.clear_stale_watchdog = True
+        #: True when activate() found such a latch and reset it (reported in a run's summary)
+        self.stale_latch_cleared = False
         self._armed = False
         #: the driver clock's time [s] at which the safety filter took the last command
         self.last_write_time = math.nan
@@ -125,6 +127,7 @@ class Driver(ABC):
         if st.flags & Flags.FAULT_LATCHED:  # only a previous session's watchdog gets here
             log.info("clearing the watchdog latch left on the rig by a previous session")
             st = self.reset()
+            self.stale_latch_cleared = True
         c = self.safety
         p1 = min(max(st.p1, c.p_min), c.p_max)
         p2 = min(max(st.p2, c.p_min), c.p_max)

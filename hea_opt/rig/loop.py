@@ -71,6 +71,8 @@ class RunResult:
     p_min: float = 0.0
     p_max: float = math.nan
     t_sent: Array | None = None
+    #: activate() found a watchdog latch an earlier session left and reset it
+    rig_latch_cleared: bool = False
     log_path: Path | None = None
     extra: dict[str, Any] = field(default_factory=dict)
 
@@ -124,6 +126,7 @@ class RunResult:
             "jitter_ms_max": stat(np.max, self.jitter * 1e3),
             "outcome": self.outcome,
             "error": self.error,
+            "rig_latch_cleared": bool(self.rig_latch_cleared),
         }
 
 
@@ -290,6 +293,7 @@ def _result(
         status=rec.status,
         jitter=np.asarray(rec.jitter[: len(rec.status)], dtype=float),
         t_sent=np.asarray(rec.t_sent[: len(rec.status)], dtype=float),
+        rig_latch_cleared=bool(getattr(driver, "stale_latch_cleared", False)),
         overruns=box["overruns"],
         skipped=box["skipped"],
         fallbacks=box["fallbacks"],

@@ -1306,6 +1306,7 @@ def _long_reference(duration: float) -> Any:
 
 def emulator_run(quick: bool) -> dict[str, Any]:
     from hea_opt.control.registry import make_controller
+    from hea_opt.errors import RigFault
     from hea_opt.model.params import PRESETS
     from hea_opt.rig.log import read_run_log
     from hea_opt.rig.loop import run_closed_loop
@@ -1319,7 +1320,11 @@ def emulator_run(quick: bool) -> dict[str, Any]:
     # jit=False: compiling the QP Function costs ~30 s here and the interpreted one
     # solves in well under a period at N = 20 (median ~0.2 ms).
     ctl = make_controller("ltv", P, rate_hz=rate, horizon=horizon, jit=False)
-    safety = SafetyConfig.from_params(P, rig_watchdog_ms=100)
+    # A soak run on a shared VM: the emulator process can be descheduled for 50 ms and
+    # more, which the default 50 ms host timeout rightly reports as a missing rig (that
+    # detection is measured in bench_rig). Here the point is what the stack commands over
+    # minutes, so the timeouts are wider; a fault still ends the run and is reported.
+    safety = SafetyConfig.from_params(P, rig_watchdog_ms=500, timeout=0.2)
     proc, port = _start_emulator()
     _say(
         f"long run: emulator on port {port}, LTV-MPC N={horizon} at {rate:g} Hz for {duration:g} s"
@@ -1329,16 +1334,24 @@ def emulator_run(quick: bool) -> dict[str, Any]:
             log = Path(d) / "long.csv"
             drv = UdpDriver("127.0.0.1", port, P, safety=safety)
             t0 = time.perf_counter()
+            outcome = "complete"
             with drv:
-                res = run_closed_loop(
-                    drv,
-                    ctl,
-                    _long_reference(duration),
-                    rate_hz=rate,
-                    duration=duration,
-                    horizon=horizon,
-                    log_path=log,
-                )
+                try:
+                    res = run_closed_loop(
+                        drv,
+                        ctl,
+                        _long_reference(duration),
+                        rate_hz=rate,
+                        duration=duration,
+                        horizon=horizon,
+                        log_path=log,
+                    )
+                except RigFault as exc:
+                    res = getattr(exc, "run_result", None)
+                    if res is None:
+                        raise
+                    outcome = f"ended by a fault: {exc}"
+                    _say(f"long run: {outcome}")
             wall = time.perf_counter() - t0
             data = read_run_log(log)
     finally:
@@ -1378,6 +1391,7 @@ def emulator_run(quick: bool) -> dict[str, Any]:
     return {
         "emulator_run_s": float(t[-1] + 1.0 / rate) if t.size else 0.0,
         "emulator_constraint_violations": violations,
+        "emulator_outcome": outcome,
         "emulator_slew_steps_over_schedule": over_schedule,
         "emulator_overrun_pct": float(s["overrun_pct"]),
         "emulator_cycles": res.cycles,

@@ -25,7 +25,6 @@ from __future__ import annotations
 import contextlib
 import io
 import math
-import os
 import subprocess
 import sys
 import tempfile
@@ -36,6 +35,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from hea_opt.rig.testing import start_emulator_process
 
 
 def _say(msg: str) -> None:
@@ -1277,21 +1278,6 @@ def faults(quick: bool = True) -> dict[str, Any]:
 # ---------------------------------------------------------------------------
 # Part 3: the long emulator run
 # ---------------------------------------------------------------------------
-def _start_emulator() -> tuple[subprocess.Popen[str], int]:
-    env = dict(os.environ, PYTHONUNBUFFERED="1")
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "hea_opt.cli.main", "rig-emulator", "--port", "0"],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.DEVNULL,
-        text=True,
-        env=env,
-    )
-    line = proc.stdout.readline() if proc.stdout is not None else ""
-    if "port" not in line:
-        proc.kill()
-        proc.wait()
-        raise RuntimeError(f"emulator did not start: {line!r}")
-    return proc, int(line.rsplit("port ", 1)[1].rstrip(")\n").strip())
 
 
 def _long_reference(duration: float) -> Any:
@@ -1325,7 +1311,7 @@ def emulator_run(quick: bool) -> dict[str, Any]:
     # detection is measured in bench_rig). Here the point is what the stack commands over
     # minutes, so the timeouts are wider; a fault still ends the run and is reported.
     safety = SafetyConfig.from_params(P, rig_watchdog_ms=500, timeout=0.2)
-    proc, port = _start_emulator()
+    proc, port = start_emulator_process()
     _say(
         f"long run: emulator on port {port}, LTV-MPC N={horizon} at {rate:g} Hz for {duration:g} s"
     )

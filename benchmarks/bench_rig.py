@@ -9,7 +9,6 @@ Figures: ``loop_200hz_overrun_pct``, ``loop_200hz_jitter_ms_p99`` (60 s; 10 s wi
 
 from __future__ import annotations
 
-import os
 import signal
 import subprocess
 import sys
@@ -17,21 +16,7 @@ import time
 
 import numpy as np
 
-
-def _start_emulator() -> tuple[subprocess.Popen[str], int]:
-    env = dict(os.environ, PYTHONUNBUFFERED="1")
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "hea_opt.cli.main", "rig-emulator", "--port", "0"],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.DEVNULL,
-        text=True,
-        env=env,
-    )
-    line = proc.stdout.readline() if proc.stdout is not None else ""
-    if "port" not in line:
-        proc.kill()
-        raise RuntimeError(f"emulator did not start: {line!r}")
-    return proc, int(line.rsplit("port ", 1)[1].rstrip(")\n"))
+from hea_opt.rig.testing import start_emulator_process
 
 
 def _loop(port: int, rate: float, duration: float) -> dict[str, float]:
@@ -87,7 +72,7 @@ def _timeouts(proc: subprocess.Popen[str], port: int, trials: int) -> tuple[floa
 
 
 def run(quick: bool) -> dict[str, float | None]:
-    proc, port = _start_emulator()
+    proc, port = start_emulator_process()
     try:
         a = _loop(port, 200.0, 10.0 if quick else 60.0)
         b = _loop(port, 1000.0, 3.0 if quick else 10.0)

@@ -21,6 +21,7 @@ import pytest
 from hea_opt.cli.main import main
 from hea_opt.rig.log import COLUMNS, read_run_log
 from hea_opt.rig.protocol import Command, pack_command, unpack_state
+from hea_opt.rig.testing import start_emulator_process
 from hea_opt.trajectory import Trajectory
 
 ENV = dict(os.environ, MPLBACKEND="Agg", PYTHONUNBUFFERED="1")
@@ -35,25 +36,9 @@ def ref(tmp_path: Path) -> Path:
     return path
 
 
-def _start_emulator(*extra: str) -> tuple[subprocess.Popen[str], int]:
-    proc = subprocess.Popen(
-        [*CLI, "rig-emulator", "--port", "0", *extra],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        env=ENV,
-    )
-    assert proc.stdout is not None
-    line = proc.stdout.readline()
-    if "port" not in line:
-        proc.kill()
-        raise AssertionError(f"emulator did not start: {line!r} {proc.stderr.read()!r}")
-    return proc, int(line.rsplit("port ", 1)[1].rstrip(")\n"))
-
-
 @pytest.fixture
 def emulator() -> Iterator[tuple[subprocess.Popen[str], int]]:
-    proc, port = _start_emulator()
+    proc, port = start_emulator_process()
     try:
         yield proc, port
     finally:

@@ -10,6 +10,10 @@ its timeout, so watchdog timings are exact and nothing sleeps.
 from __future__ import annotations
 
 import math
+import os
+import subprocess
+import sys
+import tempfile
 from collections import deque
 from collections.abc import Callable
 
@@ -143,3 +147,28 @@ class FakeTransport:
     def commands(self) -> list[Command]:
         """Every datagram sent, decoded (raises if one is not a valid command)."""
         return [unpack_command(d) for d in self.sent]
+
+
+def start_emulator_process(*extra: str) -> tuple[subprocess.Popen[str], int]:
+    """``hea-opt rig-emulator --port 0 [extra]`` in a subprocess -> (process, bound port).
+
+    The caller owns the process (terminate it; its stdout carries the final counters).
+    Used by the tests and benchmarks that need the emulator in another process.
+    """
+    env = dict(os.environ, PYTHONUNBUFFERED="1")
+    # stderr into a file, not a pipe: a pipe nobody reads would block the emulator once full
+    errfile = tempfile.TemporaryFile(mode="w+")
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "hea_opt.cli.main", "rig-emulator", "--port", "0", *extra],
+        stdout=subprocess.PIPE,
+        stderr=errfile,
+        text=True,
+        env=env,
+    )
+    line = proc.stdout.readline() if proc.stdout is not None else ""
+    if "port" not in line:
+        proc.kill()
+        proc.wait(timeout=10)
+        errfile.seek(0)
+        raise RuntimeError(f"emulator did not start: {line!r} {errfile.read()!r}")
+    return proc, int(line.rsplit("port ", 1)[1].rstrip(")\n").strip())

@@ -112,3 +112,17 @@ def test_backend_that_raises_becomes_fallback() -> None:
     assert backend.calls == 1
     assert out.fallback and out.status is Status.NUMERICAL_ERROR
     assert P.p_min <= out.p1 <= P.p_max and P.p_min <= out.p2 <= P.p_max
+
+
+def test_a_solve_with_non_finite_duals_is_not_found() -> None:
+    # the duals seed the next warm start: NaN there would poison the following solve
+    import numpy as np
+
+    from hea_opt.control.backends import QpSolution
+    from hea_opt.status import Status
+
+    x = np.zeros(3)
+    ok = QpSolution(Status.OPTIMAL, x, np.zeros(2), 5, "solved", 1e-4)
+    bad_y = QpSolution(Status.OPTIMAL, x, np.array([0.0, np.nan]), 5, "solved", 1e-4)
+    no_y = QpSolution(Status.OPTIMAL, x, None, 5, "solved", 1e-4)
+    assert ok.found and no_y.found and not bad_y.found

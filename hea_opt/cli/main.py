@@ -36,7 +36,11 @@ class _Parser(argparse.ArgumentParser):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog="hea-opt", description=__doc__.splitlines()[0])
+    parser = _Parser(
+        prog="hea-opt",
+        description="Workspace, planning and control of a pneumatic antagonistic joint "
+        "driven by two hyper-extension actuators (HEAs). Start with: hea-opt demo",
+    )
     parser.add_argument("-v", "--verbose", action="store_true", help="log progress to stderr")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     sub.required = True

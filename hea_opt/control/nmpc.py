@@ -256,17 +256,8 @@ class Nmpc(MpcBase):
         )  # for x0 (the dead-time prediction)
         x0 = data.x0
         sl = w.slew * self.dt / U_SCALE
-        wv = [
-            w.w_angle,
-            w.w_stiffness,
-            w.w_rate,
-            w.w_ff,
-            w.soft_penalty,
-            w.soft_quadratic,
-            w.angle_min,
-            w.angle_max,
-            w.k_floor,
-        ]
+        # the QP's weight vector starts with the nine entries the IPOPT problem takes
+        wv = self.qp.weight_vector(w)[:9]
         named = {
             "angle_min": w.angle_min,
             "angle_max": w.angle_max,

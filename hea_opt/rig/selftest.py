@@ -56,6 +56,18 @@ def _wait(driver: Driver, seconds: float, keepalive: bool = True) -> None:
             driver.read()
 
 
+def _hold(driver: Driver, pressure: float, seconds: float) -> None:
+    """Command ``pressure`` [Pa] on both actuators every 10 ms for ``seconds``."""
+    clk = driver.clock
+    t = clk.now()
+    end = t + seconds
+    while clk.now() < end:
+        t += 0.01
+        clk.sleep_until(t)
+        driver.read()
+        driver.write(PressureCommand(pressure, pressure))
+
+
 def run_selftest(
     driver: Driver,
     *,
@@ -95,14 +107,7 @@ def run_selftest(
         # 3. low pressure: both actuators follow a small command
         try:
             driver.activate()
-            clk = driver.clock
-            t = clk.now()
-            end = t + settle
-            while clk.now() < end:
-                t += 0.01
-                clk.sleep_until(t)
-                driver.read()
-                driver.write(PressureCommand(p, p))
+            _hold(driver, p, settle)
             st = driver.read()
             err = max(abs(st.p1 - p), abs(st.p2 - p)) / 1e3
             add(
@@ -138,14 +143,7 @@ def run_selftest(
         try:
             if driver.state is DriverState.INACTIVE:
                 driver.activate()
-                clk = driver.clock
-                t = clk.now()
-                end = t + settle
-                while clk.now() < end:
-                    t += 0.01
-                    clk.sleep_until(t)
-                    driver.read()
-                    driver.write(PressureCommand(p, p))
+                _hold(driver, p, settle)
             driver.safe_stop("vent")
             _wait(driver, settle)
             st = driver.read()
